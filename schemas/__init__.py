@@ -1,0 +1,27 @@
+"""SGE messages: pydantic models, the key registry and the wire codec."""
+
+from schemas.base import Array, Header, Message
+from schemas.codec import DecodeError, decode, encode
+from schemas.exploration import (
+    ExploredUpdate,
+    MissionProgress,
+    NavGoal,
+    NavStatus,
+    Plan,
+    RelocationGraph,
+    TabooList,
+    ValidatedWaypoints,
+    WaypointCandidates,
+    WaypointEvent,
+)
+from schemas.geometry import Pose, Quaternion, Vector3
+from schemas.sensors import CameraInfo, DepthImage, LabelImage, Odometry, PointCloud, PoseStamped, RgbImage
+from schemas.system import ConfigUpdate, Diagnostics, SimClock, SimMetrics, StageTiming
+
+__all__ = [
+    "Array", "CameraInfo", "ConfigUpdate", "DecodeError", "DepthImage", "Diagnostics", "ExploredUpdate",
+    "Header", "LabelImage", "Message", "MissionProgress", "NavGoal", "NavStatus", "Odometry", "Plan",
+    "PointCloud", "Pose", "PoseStamped", "Quaternion", "RelocationGraph", "RgbImage", "SimClock",
+    "SimMetrics", "StageTiming", "TabooList", "ValidatedWaypoints", "Vector3", "WaypointCandidates",
+    "WaypointEvent", "decode", "encode",
+]

@@ -1,0 +1,64 @@
+"""Poses and their conversion to 4 x 4 transforms."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+from scipy.spatial.transform import Rotation
+
+
+class Vector3(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+    def array(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.z])
+
+    @classmethod
+    def of(cls, v) -> Vector3:
+        return cls(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+class Quaternion(BaseModel):
+    model_config = ConfigDict(frozen=True)
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    w: float = 1.0
+
+
+class Pose(BaseModel):
+    """A rigid transform: the pose of a child frame in a parent frame."""
+
+    model_config = ConfigDict(frozen=True)
+
+    position: Vector3 = Vector3()
+    orientation: Quaternion = Quaternion()
+
+    def matrix(self) -> np.ndarray:
+        q = self.orientation
+        t = np.eye(4)
+        t[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+        t[:3, 3] = self.position.array()
+        return t
+
+    @property
+    def yaw(self) -> float:
+        q = self.orientation
+        return float(np.arctan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z)))
+
+    @classmethod
+    def from_matrix(cls, t: np.ndarray) -> Pose:
+        x, y, z, w = Rotation.from_matrix(t[:3, :3]).as_quat()
+        return cls(position=Vector3.of(t[:3, 3]), orientation=Quaternion(x=x, y=y, z=z, w=w))
+
+    @classmethod
+    def planar(cls, x: float, y: float, z: float = 0.0, yaw: float = 0.0) -> Pose:
+        return cls(
+            position=Vector3(x=x, y=y, z=z),
+            orientation=Quaternion(z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2))),
+        )

@@ -1,0 +1,72 @@
+"""Every key expression bound to its model, in one registry. Keys are ``sge/<robot>/<path>``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from schemas.base import Message
+from schemas.exploration import (
+    ExploredUpdate,
+    MissionProgress,
+    NavGoal,
+    NavStatus,
+    Plan,
+    RelocationGraph,
+    TabooList,
+    ValidatedWaypoints,
+    WaypointCandidates,
+    WaypointEvent,
+)
+from schemas.sensors import CameraInfo, DepthImage, LabelImage, Odometry, PointCloud, PoseStamped, RgbImage
+from schemas.system import ConfigUpdate, Diagnostics, SimClock, SimMetrics
+
+
+class Stream(Enum):
+    """SENSOR: latest wins, may drop under congestion. CONTROL: every message, in order, never dropped."""
+
+    SENSOR = "sensor"
+    CONTROL = "control"
+
+
+@dataclass(frozen=True)
+class Topic:
+    path: str
+    model: type[Message]
+    stream: Stream = Stream.CONTROL
+    per_service: bool = False  # key ends in /<service>
+
+    def key(self, robot: str, service: str | None = None) -> str:
+        if self.per_service:
+            return f"sge/{robot}/{self.path}/{service or '*'}"
+        return f"sge/{robot}/{self.path}"
+
+
+RGB = Topic("camera/rgb", RgbImage, Stream.SENSOR)
+DEPTH = Topic("camera/depth", DepthImage, Stream.SENSOR)
+CAMERA_INFO = Topic("camera/info", CameraInfo, Stream.SENSOR)
+LABELS_GT = Topic("camera/labels_gt", LabelImage, Stream.SENSOR)
+LABELS = Topic("segmentation/labels", LabelImage, Stream.SENSOR)
+LIDAR = Topic("lidar/points", PointCloud, Stream.SENSOR)
+POSE_GT = Topic("sim/pose_gt", PoseStamped, Stream.SENSOR)
+CLOCK = Topic("sim/clock", SimClock, Stream.SENSOR)
+METRICS = Topic("sim/metrics", SimMetrics)
+ODOM = Topic("odometry/odom", Odometry, Stream.SENSOR)
+REGISTERED_SCAN = Topic("odometry/registered_scan", PointCloud, Stream.SENSOR)
+SAMPLER_DEBUG = Topic("sampler/debug", RgbImage, Stream.SENSOR)
+CANDIDATES = Topic("sampler/candidates", WaypointCandidates)
+WAYPOINTS = Topic("validator/waypoints", ValidatedWaypoints)
+PLAN = Topic("planner/plan", Plan)
+NAV_GOAL = Topic("nav/goal", NavGoal)
+NAV_STATUS = Topic("nav/status", NavStatus)
+WAYPOINT_EVENTS = Topic("supervisor/waypoint_events", WaypointEvent)
+TABOO = Topic("supervisor/taboo", TabooList)
+EXPLORED = Topic("supervisor/explored", ExploredUpdate)
+RELOCATION_GRAPH = Topic("supervisor/relocation_graph", RelocationGraph)
+PROGRESS = Topic("supervisor/progress", MissionProgress)
+DIAGNOSTICS = Topic("diagnostics", Diagnostics, per_service=True)
+CONFIG = Topic("config", ConfigUpdate, per_service=True)
+HEALTH = "sge/{robot}/health/{service}"  # liveliness tokens
+
+TOPICS: tuple[Topic, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, Topic))
+MODELS: dict[str, type[Message]] = {t.model.SCHEMA: t.model for t in TOPICS}

@@ -1,0 +1,1 @@
+"""SGE services: each is its own process, ``python -m services.<name>``."""

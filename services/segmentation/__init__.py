@@ -1,0 +1,1 @@
+"""Segmentation: RGB -> per-pixel classes. ``oracle`` forwards the simulator's labels."""

@@ -1,0 +1,91 @@
+"""The bus interface every node is written against; a node never knows which transport it has."""
+
+from __future__ import annotations
+
+import logging
+from abc import ABC, abstractmethod
+from collections import Counter
+from collections.abc import Callable
+
+from schemas import DecodeError, Message, decode
+from schemas.keys import Topic
+
+Handler = Callable[[Message], None]
+log = logging.getLogger("sge.bus")
+
+
+def key_matches(pattern: str, key: str) -> bool:
+    """Zenoh-style matching: ``*`` is one chunk, ``**`` any number of chunks."""
+    p, k = pattern.split("/"), key.split("/")
+
+    def match(i: int, j: int) -> bool:
+        if i == len(p):
+            return j == len(k)
+        if p[i] == "**":
+            return any(match(i + 1, jj) for jj in range(j, len(k) + 1))
+        return j < len(k) and (p[i] == "*" or p[i] == k[j]) and match(i + 1, j + 1)
+
+    return match(0, 0)
+
+
+class Bus(ABC):
+    """Publish, subscribe, request/reply and presence, with handlers run on the owner's thread."""
+
+    def __init__(self, robot: str):
+        self.robot = robot
+        self.counters: Counter[str] = Counter()
+
+    def key(self, topic: Topic, service: str | None = None) -> str:
+        return topic.key(self.robot, service)
+
+    def _decode(self, topic: Topic, key: str, payload: bytes) -> Message | None:
+        """Decode or drop: a bad message is logged once and counted, never raised into the service."""
+        try:
+            msg = decode(payload, topic.model)
+        except DecodeError as e:
+            self.counters[f"dropped_decode.{topic.path}"] += 1
+            log.warning("dropped message on %s: %s", key, e)
+            return None
+        self.counters[f"received.{topic.path}"] += 1
+        return msg
+
+    @abstractmethod
+    def publish(self, topic: Topic, msg: Message, service: str | None = None) -> None: ...
+
+    @abstractmethod
+    def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
+        """Subscribe; ``service=None`` on a per-service topic subscribes to every service."""
+
+    @abstractmethod
+    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None) -> None:
+        """Answer queries on the topic's key with the handler's current message (state for late joiners)."""
+
+    @abstractmethod
+    def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]: ...
+
+    @abstractmethod
+    def declare_alive(self, service: str) -> None:
+        """Hold a liveliness token at ``sge/<robot>/health/<service>`` while this bus is open."""
+
+    @abstractmethod
+    def alive(self, timeout: float = 1.0) -> set[str]:
+        """Names of the services whose liveliness token is present now."""
+
+    @abstractmethod
+    def on_presence(self, handler: Callable[[str, bool], None]) -> None:
+        """Call ``handler(service, alive)`` when a service appears or vanishes."""
+
+    @abstractmethod
+    def timer(self, period: float, callback: Callable[[], None]) -> None:
+        """Call ``callback`` every ``period`` seconds of bus time."""
+
+    @abstractmethod
+    def now(self) -> float:
+        """Bus time: monotonic wall clock on Zenoh, virtual time on the in-memory bus."""
+
+    @abstractmethod
+    def spin(self, should_stop: Callable[[], bool], max_seconds: float | None = None) -> None:
+        """Deliver messages and fire timers on this thread until ``should_stop()`` or the time is up."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        pass

@@ -1,0 +1,38 @@
+"""``sge``: the user's front door. Each subcommand lives in the module that owns it."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("sge.mission.cli", "run a full exploration mission (all services over Zenoh) and write results"),
+    "launch": ("sge.launcher", "start the service topology as native processes"),
+    "service": ("sge.service_cli", "run one service in this process: sge service sampler [--config ...]"),
+    "sim": ("sim_bridge.cli", "simulator tools: view, dataset"),
+    "sampler": ("services.sampler.cli", "sampler tools: explain a saved frame"),
+    "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
+    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration"),
+}
+
+
+def usage() -> str:
+    lines = ["usage: sge <command> [args]", "", "commands:"]
+    lines += [f"  {name:<9} {help_}" for name, (_, help_) in COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage())
+        return 0
+    if argv[0] not in COMMANDS:
+        print(f"sge: unknown command {argv[0]!r}\n\n{usage()}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(COMMANDS[argv[0]][0])
+    return int(module.main(argv[1:]) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+"""What every node has: its bus, its config, counters and per-stage timings for diagnostics."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import ClassVar
+
+import numpy as np
+
+from schemas import Diagnostics, Header, StageTiming
+from schemas.keys import CONFIG, DIAGNOSTICS
+from sge.bus import Bus
+from sge.settings import ServiceSettings
+
+
+class StageTimes:
+    """Wall-clock cost of named stages (measurement only, never an input to a decision)."""
+
+    def __init__(self, window: int = 500):
+        self._samples: dict[str, deque[float]] = {}
+        self._counts: dict[str, int] = {}
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.record(name, (time.perf_counter() - start) * 1e3)
+
+    def record(self, name: str, ms: float) -> None:
+        self._samples.setdefault(name, deque(maxlen=500)).append(ms)
+        self._counts[name] = self._counts.get(name, 0) + 1
+
+    def summary(self) -> dict[str, StageTiming]:
+        out = {}
+        for name, samples in self._samples.items():
+            p50, p95 = np.percentile(np.fromiter(samples, float), [50, 95])
+            out[name] = StageTiming(count=self._counts[name], last_ms=samples[-1], p50_ms=p50, p95_ms=p95)
+        return out
+
+
+class Node:
+    """Base of every service's node; subclasses subscribe in ``__init__`` and never touch the transport."""
+
+    name: ClassVar[str] = ""
+
+    def __init__(self, bus: Bus, config: ServiceSettings):
+        self.bus = bus
+        self.config = config
+        self.counters = bus.counters
+        self.timings = StageTimes()
+        self._started = bus.now()
+        bus.subscribe(CONFIG, self._on_config, service=self.name)
+
+    def _on_config(self, msg) -> None:
+        try:
+            new = self.config.updated(msg.values)
+        except ValueError as e:
+            self.counters["config_rejected"] += 1
+            self.log.warning("rejected configuration update %s: %s", msg.values, e)
+            return
+        self.counters["config_applied"] += 1
+        self.config = new
+        self.reconfigure(new)
+
+    def reconfigure(self, config: ServiceSettings) -> None:
+        """Apply a new configuration; nodes whose state depends on config override this."""
+
+    @property
+    def log(self):
+        import logging
+
+        return logging.getLogger(f"sge.{self.name}")
+
+    def publish_diagnostics(self) -> None:
+        msg = Diagnostics(
+            header=Header(stamp=self.bus.now()),
+            service=self.name,
+            uptime_s=self.bus.now() - self._started,
+            counters=dict(self.counters),
+            timings=self.timings.summary(),
+        )
+        self.bus.publish(DIAGNOSTICS, msg, service=self.name)

@@ -1,0 +1,95 @@
+"""How every service starts: config, logging, bus, liveliness, diagnostics, signals, bounded modes."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from sge.bus import Bus
+from sge.node import Node
+from sge.settings import ServiceSettings
+
+log = logging.getLogger("sge.runtime")
+
+
+class _JsonFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return json.dumps(
+            {"t": round(record.created, 3), "level": record.levelname, "logger": record.name, "msg": record.getMessage()}
+        )
+
+
+def setup_logging(level: str, fmt: str) -> None:
+    handler = logging.StreamHandler(sys.stderr)
+    if fmt == "json":
+        handler.setFormatter(_JsonFormatter())
+    else:
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s", "%H:%M:%S"))
+    logging.basicConfig(level=level.upper(), handlers=[handler], force=True)
+
+
+def parse_args(service: str, argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog=f"sge-{service}", description=f"SGE {service} service")
+    p.add_argument("--config", type=Path, help="YAML file; SGE_%s_... environment variables override it" % service.upper())
+    p.add_argument("--dump-config", action="store_true", help="print the effective configuration as YAML and exit")
+    p.add_argument("--max-seconds", type=float, help="stop after this many seconds")
+    p.add_argument("--max-messages", type=int, help="stop after receiving this many messages")
+    p.add_argument("--log-format", choices=["text", "json"], default="text")
+    return p.parse_args(argv)
+
+
+def _received(bus: Bus) -> int:
+    return sum(v for k, v in bus.counters.items() if k.startswith("received.") and ".config" not in k)
+
+
+def main(
+    service: str,
+    config_cls: type[ServiceSettings],
+    node_cls: Callable[[Bus, ServiceSettings], Node],
+    argv: list[str] | None = None,
+) -> int:
+    args = parse_args(service, argv)
+    try:
+        config = config_cls.load(args.config)
+    except (OSError, ValueError) as e:
+        print(f"sge-{service}: invalid configuration: {e}", file=sys.stderr)
+        return 2
+    if args.dump_config:
+        print(config.to_yaml(), end="")
+        return 0
+    setup_logging(config.log_level, args.log_format)
+
+    from sge.bus.zenoh_bus import ZenohBus
+
+    stop = {"requested": False}
+
+    def request_stop(signum, _frame) -> None:
+        log.info("%s: %s received, stopping", service, signal.Signals(signum).name)
+        stop["requested"] = True
+
+    signal.signal(signal.SIGTERM, request_stop)
+    signal.signal(signal.SIGINT, request_stop)
+
+    bus = ZenohBus(config.robot, config.zenoh)
+    try:
+        node = node_cls(bus, config)
+        bus.declare_alive(service)
+        bus.timer(config.diagnostics_period_s, node.publish_diagnostics)
+        log.info("%s started (robot %s, zenoh %s)", service, config.robot, config.zenoh.mode)
+        started = time.monotonic()
+
+        def should_stop() -> bool:
+            return stop["requested"] or (args.max_messages is not None and _received(bus) >= args.max_messages)
+
+        bus.spin(should_stop, args.max_seconds)
+        node.publish_diagnostics()
+        log.info("%s stopped after %.1f s, counters %s", service, time.monotonic() - started, dict(bus.counters))
+    finally:
+        bus.close()
+    return 0

@@ -1,0 +1,57 @@
+"""Configuration every service shares: typed defaults, an optional YAML file, ``SGE_<SERVICE>_...`` overrides."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Self
+
+import yaml
+from pydantic_settings import BaseSettings, PydanticBaseSettingsSource, SettingsConfigDict
+
+from sge.bus.session import ZenohSettings
+
+
+class ServiceSettings(BaseSettings):
+    """Subclass per service with ``model_config = service_config("sampler")``."""
+
+    model_config = SettingsConfigDict(env_prefix="SGE_", env_nested_delimiter="__", extra="forbid")
+
+    robot: str = "robot"
+    zenoh: ZenohSettings = ZenohSettings()
+    diagnostics_period_s: float = 1.0
+    log_level: str = "INFO"
+
+    @classmethod
+    def settings_customise_sources(
+        cls, settings_cls, init_settings, env_settings, dotenv_settings, file_secret_settings
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        # Environment beats the YAML file (passed as init values), which beats the defaults.
+        return env_settings, init_settings
+
+    @classmethod
+    def load(cls, path: Path | None = None, **overrides: Any) -> Self:
+        values: dict[str, Any] = {}
+        if path is not None:
+            loaded = yaml.safe_load(Path(path).read_text()) or {}
+            if not isinstance(loaded, dict):
+                raise ValueError(f"{path}: expected a mapping at the top level, got {type(loaded).__name__}")
+            values = loaded
+        return cls(**deep_merge(values, overrides))
+
+    def updated(self, values: dict[str, Any]) -> Self:
+        """A validated copy with ``values`` merged in (a run-time configuration message)."""
+        return type(self).model_validate(deep_merge(self.model_dump(), values))
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+def service_config(service: str) -> SettingsConfigDict:
+    return SettingsConfigDict(env_prefix=f"SGE_{service.upper()}_", env_nested_delimiter="__", extra="forbid")
+
+
+def deep_merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in update.items():
+        out[k] = deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
