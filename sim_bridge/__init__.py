@@ -1,0 +1,1 @@
+"""The embedded simulator and the bridges to recorded or real sensors."""
