@@ -2,40 +2,9 @@
 
 from __future__ import annotations
 
-import bisect
-
 import numpy as np
 
 from schemas import Header, Odometry, PointCloud, Pose, PoseStamped
-
-
-class StalePose(LookupError):
-    """No pose close enough in time to the scan."""
-
-
-class PoseBuffer:
-    """Poses by stamp; lookup returns the nearest one within a tolerance."""
-
-    def __init__(self, size: int):
-        self.size = size
-        self.stamps: list[float] = []
-        self.poses: list[Pose] = []
-
-    def add(self, stamp: float, pose: Pose) -> None:
-        i = bisect.bisect(self.stamps, stamp)
-        self.stamps.insert(i, stamp)
-        self.poses.insert(i, pose)
-        if len(self.stamps) > self.size:
-            del self.stamps[0], self.poses[0]
-
-    def at(self, stamp: float, tolerance: float) -> Pose:
-        if not self.stamps:
-            raise StalePose("no pose received yet")
-        i = bisect.bisect(self.stamps, stamp)
-        best = min((j for j in (i - 1, i) if 0 <= j < len(self.stamps)), key=lambda j: abs(self.stamps[j] - stamp))
-        if abs(self.stamps[best] - stamp) > tolerance:
-            raise StalePose(f"nearest pose is {abs(self.stamps[best] - stamp):.3f} s from the stamp {stamp:.3f}")
-        return self.poses[best]
 
 
 def odometry_from_pose(msg: PoseStamped, previous: PoseStamped | None) -> Odometry:
