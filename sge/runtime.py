@@ -36,7 +36,7 @@ def setup_logging(level: str, fmt: str) -> None:
 
 def parse_args(service: str, argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog=f"sge-{service}", description=f"SGE {service} service")
-    p.add_argument("--config", type=Path, help="YAML file; SGE_%s_... environment variables override it" % service.upper())
+    p.add_argument("--config", type=Path, help=f"YAML file; SGE_{service.upper()}_... environment variables override it")
     p.add_argument("--dump-config", action="store_true", help="print the effective configuration as YAML and exit")
     p.add_argument("--max-seconds", type=float, help="stop after this many seconds")
     p.add_argument("--max-messages", type=int, help="stop after receiving this many messages")

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import trimesh
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
 
 from schemas.classes import CLASSES
+
+_FAR = np.float32(1e30)
 
 
 @dataclass
@@ -23,7 +28,37 @@ class World:
         self.face_class = np.asarray(self.face_class, dtype=np.uint8)
         if len(self.face_class) != len(self.mesh.faces):
             raise ValueError(f"{self.name}: {len(self.face_class)} face labels for {len(self.mesh.faces)} faces")
-        self._intersector = trimesh.ray.ray_pyembree.RayMeshIntersector(self.mesh)
+
+    @cached_property
+    def _offset(self) -> np.ndarray:
+        """Embree works in float32: casting relative to the mesh centre keeps ~1e-5 m precision."""
+        return self.mesh.bounds.mean(axis=0) if len(self.mesh.vertices) else np.zeros(3)
+
+    @cached_property
+    def _scene(self) -> rtcore_scene.EmbreeScene:
+        scene = rtcore_scene.EmbreeScene()
+        vertices = (np.asarray(self.mesh.vertices, dtype=np.float64) - self._offset).astype(np.float32)
+        TriangleMesh(scene=scene, vertices=vertices, indices=np.asarray(self.mesh.faces, dtype=np.int32))
+        return scene
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        """(F, 3) float32 unit normals, for shading."""
+        return np.asarray(self.mesh.face_normals, dtype=np.float32)
+
+    def cast(self, origins: np.ndarray, unit_dirs: np.ndarray, max_range: float | np.ndarray = np.inf):
+        """Fast path: (range float32, face int32) of unit rays; misses are (inf, -1). No copies of the inputs
+        beyond what Embree needs (float32, C order)."""
+        n = len(unit_dirs)
+        if n == 0 or len(self.mesh.faces) == 0:
+            return np.full(n, np.inf, np.float32), np.full(n, -1, np.int32)
+        local = np.ascontiguousarray(np.broadcast_to(np.asarray(origins) - self._offset, (n, 3)), dtype=np.float32)
+        dirs = np.ascontiguousarray(unit_dirs, dtype=np.float32)
+        limit = np.minimum(np.broadcast_to(np.float32(max_range) if np.isscalar(max_range) else max_range, (n,)), _FAR)
+        hit = self._scene.run(local, dirs, dists=np.ascontiguousarray(limit, dtype=np.float32), output=1)
+        faces = hit["primID"]
+        ranges = np.where(faces >= 0, hit["tfar"], np.float32(np.inf))
+        return ranges, faces
 
     def raycast(self, origins: np.ndarray, directions: np.ndarray, max_range: float = np.inf):
         """First hit of each ray: (range, class id, face index); misses are (inf, 0, -1)."""
@@ -32,19 +67,12 @@ class World:
         n = len(directions)
         if len(origins) == 1 and n > 1:
             origins = np.broadcast_to(origins, (n, 3))
-        ranges = np.full(n, np.inf)
-        classes = np.zeros(n, dtype=np.uint8)
-        faces = np.full(n, -1, dtype=np.int64)
-        if n == 0:
-            return ranges, classes, faces
-        locations, ray_idx, tri_idx = self._intersector.intersects_location(origins, directions, multiple_hits=False)
-        if len(ray_idx):
-            r = np.einsum("ij,ij->i", locations - origins[ray_idx], directions[ray_idx])
-            ranges[ray_idx] = r
-            faces[ray_idx] = tri_idx
-            classes[ray_idx] = self.face_class[tri_idx]
-        miss = ranges > max_range
-        ranges[miss], classes[miss], faces[miss] = np.inf, 0, -1
+        norms = np.linalg.norm(directions, axis=1, keepdims=True)
+        unit = np.divide(directions, norms, out=np.zeros_like(directions), where=norms > 0)
+        ranges32, faces32 = self.cast(origins, unit, max_range)
+        faces = faces32.astype(np.int64)
+        ranges = ranges32.astype(np.float64)
+        classes = np.where(faces >= 0, self.face_class[np.maximum(faces, 0)], 0).astype(np.uint8)
         return ranges, classes, faces
 
     def surface_below(self, xy: np.ndarray, z_from: float | np.ndarray):
@@ -52,8 +80,9 @@ class World:
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         z0 = np.broadcast_to(np.asarray(z_from, dtype=np.float64), (len(xy),))
         origins = np.column_stack([xy, z0])
-        ranges, classes, _ = self.raycast(origins, np.tile([0.0, 0.0, -1.0], (len(xy), 1)))
-        return z0 - ranges, classes
+        ranges, faces = self.cast(origins, np.broadcast_to(np.float32([0.0, 0.0, -1.0]), (len(xy), 3)))
+        classes = np.where(faces >= 0, self.face_class[np.maximum(faces, 0)], 0).astype(np.uint8)
+        return z0 - ranges.astype(np.float64), classes
 
     @property
     def bounds(self) -> np.ndarray:

@@ -1,0 +1,19 @@
+from sge.settings import ServiceSettings, service_config
+
+
+class FrontierConfig(ServiceSettings):
+    model_config = service_config("frontier")
+
+    cell_size: float = 0.5  # m
+    extent: float = 400.0  # m, side of the square grid centred on the first pose
+    max_range: float = 15.0  # m, returns beyond are not used for the map
+    ray_stride: int = 4  # use every n-th return for free-space ray tracing
+    obstacle_height: float = 0.15  # m above the local ground
+    ground_slope: float = 0.36  # tan(20 deg): how far below/above the sensor plane ground may be per metre
+    sensor_height: float = 0.75  # m above ground
+    robot_radius: float = 0.5  # m, obstacle inflation for the frontier search
+    min_frontier_cells: int = 4
+    blacklist_radius: float = 2.0  # m around a failed goal
+    progress_timeout_s: float = 30.0  # sim time without getting closer -> blacklist
+    completion_idle_s: float = 10.0  # no frontier for this long (sim time) -> complete
+    goal_tolerance: float = 1.0  # m

@@ -1,0 +1,120 @@
+"""The bounded goal list: validated waypoints with stable ids, their source stamps and utilities.
+
+Bound and drop policy: at most ``max_nodes`` waypoints (the paper's real-time limit for the TSP).
+When a batch would overflow the list, the surplus is dropped from the existing waypoints and the
+new batch together, by ``drop_policy``:
+
+- ``oldest`` (default): the lowest ids go first. New waypoints carry what the robot sees now; the
+  oldest were seen longest ago and have had the most chances to be visited or explored, so the
+  list keeps taking in fresh goals and a full list of unreachable old goals never stalls the
+  exploration.
+- ``lowest_utility``: the lowest utility goes first (ties: the oldest).
+- ``farthest``: the farthest from the robot goes first (ties: the oldest).
+
+The head of the current plan (the goal the robot is driving to) is never dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from services.planner.distance import DistanceMatrix
+
+DropPolicy = Literal["oldest", "lowest_utility", "farthest"]
+
+
+@dataclass
+class Waypoint:
+    id: int
+    point: np.ndarray
+    stamp: float  # the source frame's stamp (ValidatedWaypoints header)
+    utility: float
+    slot: int = 0  # row/column in the distance matrix
+
+
+@dataclass
+class AddResult:
+    added: list[int] = field(default_factory=list)
+    merged: int = 0  # within merge_radius of an existing (or earlier) waypoint
+    dropped: list[int] = field(default_factory=list)  # ids removed to respect the bound (old or new)
+
+
+class GoalList:
+    def __init__(self, max_nodes: int, merge_radius: float = 0.0, drop_policy: DropPolicy = "oldest"):
+        self.max_nodes = max_nodes
+        self.merge_radius = merge_radius
+        self.drop_policy: DropPolicy = drop_policy
+        self.matrix = DistanceMatrix(max_nodes)
+        self._goals: dict[int, Waypoint] = {}
+        self.next_id = 0
+
+    def __len__(self) -> int:
+        return len(self._goals)
+
+    def __contains__(self, waypoint_id: int) -> bool:
+        return waypoint_id in self._goals
+
+    def waypoints(self) -> list[Waypoint]:
+        """In id order (the order the solver numbers its nodes)."""
+        return [self._goals[i] for i in sorted(self._goals)]
+
+    def get(self, waypoint_id: int) -> Waypoint:
+        return self._goals[waypoint_id]
+
+    def points(self) -> np.ndarray:
+        return np.array([w.point for w in self.waypoints()]).reshape(-1, 3)
+
+    def add(self, points: np.ndarray, utility: np.ndarray, stamp: float, protect: int | None = None) -> AddResult:
+        result = AddResult()
+        for point, u in zip(np.asarray(points, dtype=float), np.asarray(utility, dtype=float), strict=True):
+            if self._near_existing(point):
+                result.merged += 1
+                continue
+            result.added.append(self._insert(Waypoint(self.next_id, point.copy(), float(stamp), float(u))))
+            self.next_id += 1
+        result.dropped = self.enforce_bound(protect)
+        result.added = [i for i in result.added if i in self._goals]
+        return result
+
+    def restore(self, waypoint: Waypoint) -> None:
+        """Put back a waypoint from saved state, keeping its id."""
+        self._insert(waypoint)
+        self.next_id = max(self.next_id, waypoint.id + 1)
+
+    def remove(self, ids) -> list[int]:
+        removed = []
+        for waypoint_id in ids:
+            waypoint = self._goals.pop(int(waypoint_id), None)
+            if waypoint is not None:
+                self.matrix.remove(waypoint.slot)
+                removed.append(waypoint.id)
+        return removed
+
+    def enforce_bound(self, protect: int | None = None) -> list[int]:
+        surplus = len(self._goals) - self.max_nodes
+        if surplus <= 0:
+            return []
+        candidates = [w for w in self._goals.values() if w.id != protect]
+        candidates.sort(key=self._drop_key)
+        return self.remove([w.id for w in candidates[:surplus]])
+
+    def _drop_key(self, w: Waypoint) -> tuple:
+        if self.drop_policy == "lowest_utility":
+            return (w.utility, w.id)
+        if self.drop_policy == "farthest":
+            return (-float(np.linalg.norm(w.point - self.matrix.robot())), w.id)
+        return (w.id,)
+
+    def _insert(self, waypoint: Waypoint) -> int:
+        waypoint.slot = self.matrix.add(waypoint.point)
+        self._goals[waypoint.id] = waypoint
+        return waypoint.id
+
+    def _near_existing(self, point: np.ndarray) -> bool:
+        if self.merge_radius <= 0 or not self._goals:
+            return False
+        gaps = np.linalg.norm(self.points() - point, axis=1)
+        return bool(gaps.min() < self.merge_radius)

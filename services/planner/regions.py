@@ -1,0 +1,75 @@
+"""Where waypoints may no longer be: the explored voxels and the taboo cubes (with expiry in message time)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+_BITS = 21  # per axis: indices in [-2^20, 2^20) pack into one int64 key
+_OFFSET = 1 << (_BITS - 1)
+_MASK = (1 << _BITS) - 1
+
+
+def pack(voxels: np.ndarray) -> np.ndarray:
+    v = np.asarray(voxels, dtype=np.int64).reshape(-1, 3) + _OFFSET
+    return (v[:, 0] << (2 * _BITS)) | (v[:, 1] << _BITS) | v[:, 2]
+
+
+def unpack(keys: np.ndarray) -> np.ndarray:
+    k = np.asarray(keys, dtype=np.int64)
+    return np.stack([(k >> (2 * _BITS)) & _MASK, (k >> _BITS) & _MASK, k & _MASK], axis=1) - _OFFSET
+
+
+class ExploredRegion:
+    """Set of explored voxel indices at ``voxel_size``; membership of a point is O(1)."""
+
+    def __init__(self, voxel_size: float | None = None, keys=()):
+        self.voxel_size = voxel_size
+        self._keys: set[int] = set(np.asarray(keys, dtype=np.int64).tolist())
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def update(self, voxel_size: float, voxels: np.ndarray, full: bool) -> bool:
+        """Merge (or, when ``full``, replace by) these voxels; True when the voxel size changed."""
+        resized = self.voxel_size is not None and voxel_size != self.voxel_size
+        if full or resized:
+            self._keys.clear()
+        self.voxel_size = voxel_size
+        in_range = np.all(np.abs(np.asarray(voxels, dtype=np.int64)) < _OFFSET, axis=1) if len(voxels) else []
+        self._keys.update(pack(np.asarray(voxels)[in_range]).tolist())
+        return resized
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        if self.voxel_size is None or not self._keys or len(points) == 0:
+            return np.zeros(len(points), dtype=bool)
+        voxels = np.floor(points / self.voxel_size).astype(np.int64)
+        keys = pack(np.clip(voxels, -_OFFSET, _OFFSET - 1))
+        return np.fromiter((k in self._keys for k in keys.tolist()), dtype=bool, count=len(keys))
+
+    def keys(self) -> np.ndarray:
+        return np.array(sorted(self._keys), dtype=np.int64)
+
+
+class TabooRegions:
+    """Axis-aligned cubes (centre, half size) that forbid waypoints until their expiry time."""
+
+    def __init__(self, centres=None, half_sizes=None, expires=None):
+        self.centres = np.zeros((0, 3)) if centres is None else np.asarray(centres, dtype=float).reshape(-1, 3)
+        self.half_sizes = np.zeros(0) if half_sizes is None else np.asarray(half_sizes, dtype=float).ravel()
+        self.expires = np.zeros(0) if expires is None else np.asarray(expires, dtype=float).ravel()
+
+    def __len__(self) -> int:
+        return len(self.centres)
+
+    def replace(self, centres, half_sizes, expires) -> None:
+        """The supervisor sends the whole list each time: it replaces ours."""
+        self.__init__(np.array(centres), np.array(half_sizes), np.array(expires))
+
+    def contains(self, points: np.ndarray, now: float) -> np.ndarray:
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        active = self.expires > now
+        if not active.any() or len(points) == 0:
+            return np.zeros(len(points), dtype=bool)
+        offset = np.abs(points[:, None, :] - self.centres[active][None, :, :]).max(axis=2)
+        return (offset <= self.half_sizes[active][None, :]).any(axis=1)

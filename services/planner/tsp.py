@@ -1,0 +1,148 @@
+"""Open TSP from a fixed start, solved with OR-Tools routing and Guided Local Search.
+
+Node 0 is the start (the robot). ``cost[i, j]`` is the integer cost of going from i to j, and
+``cost[j, 0]`` is the cost of *ending* at j: zero for an open path (the paper's default), the
+distance to a home position for the return-cost variant, the distance back to node 0 for a closed
+tour. The route is 0 -> order... -> 0, so one model covers all three.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+from pydantic import BaseModel, Field
+
+FirstSolution = Literal[
+    "PATH_CHEAPEST_ARC", "SAVINGS", "CHRISTOFIDES", "LOCAL_CHEAPEST_INSERTION",
+    "GLOBAL_CHEAPEST_ARC", "PARALLEL_CHEAPEST_INSERTION", "AUTOMATIC",
+]
+Metaheuristic = Literal["GUIDED_LOCAL_SEARCH", "GREEDY_DESCENT", "SIMULATED_ANNEALING", "TABU_SEARCH"]
+
+# Operators that only matter for several vehicles, pickups/deliveries or optional visits: with one
+# vehicle visiting every node they find nothing and cost search time.
+_MULTI_ROUTE_OPERATORS = (
+    "use_relocate_pair", "use_light_relocate_pair", "use_exchange_pair", "use_cross",
+    "use_relocate_subtrip", "use_exchange_subtrip", "use_make_active", "use_make_inactive",
+    "use_make_chain_inactive", "use_swap_active", "use_swap_active_chain", "use_shortest_path_swap_active",
+    "use_relocate_path_global_cheapest_insertion_insert_unperformed",
+    "use_global_cheapest_insertion_visit_types_lns", "use_local_cheapest_insertion_visit_types_lns",
+)
+_BOOL_TRUE, _BOOL_FALSE = 3, 2  # operations_research.OptionalBoolean
+
+
+class SolverSettings(BaseModel):
+    """How one solve is run. ``time_limit_ms`` covers the whole solve (model build + search)."""
+
+    time_limit_ms: float = Field(50.0, gt=0)  # wall-clock budget per solve (ms)
+    # Deterministic budget: when set, the search stops after this many solutions and no wall-clock
+    # limit decides the result (same input -> same route), e.g. for runs on the in-memory bus.
+    solution_limit: int | None = Field(None, ge=1)
+    first_solution: FirstSolution = "PATH_CHEAPEST_ARC"
+    metaheuristic: Metaheuristic = "GUIDED_LOCAL_SEARCH"
+    gls_lambda: float = Field(0.1, gt=0)  # guided_local_search_lambda_coefficient
+    use_full_propagation: bool = False
+    lin_kernighan: bool = True  # OR-Tools' Lin-Kernighan operator (costly per move)
+    trim_operators: bool = True  # switch off the multi-vehicle operators listed above
+
+
+@dataclass(frozen=True)
+class Route:
+    order: np.ndarray  # node indices 1..n in visiting order
+    cost: int  # integer cost including the final arc back to node 0
+    solve_ms: float
+    warm: bool  # the search started from the given order
+
+
+def route_cost(cost: np.ndarray, order) -> int:
+    path = np.concatenate(([0], np.asarray(order, dtype=np.int64), [0]))
+    return int(cost[path[:-1], path[1:]].sum())
+
+
+def cheapest_insertion(cost: np.ndarray, order, new_nodes) -> list[int]:
+    """Insert each new node where it lengthens the route 0 -> order -> 0 least (warm-start repair)."""
+    route = list(order)
+    for node in new_nodes:
+        path = np.array([0, *route, 0], dtype=np.int64)
+        a, b = path[:-1], path[1:]
+        delta = cost[a, node] + cost[node, b] - cost[a, b]
+        route.insert(int(np.argmin(delta)), int(node))
+    return route
+
+
+def search_parameters(settings: SolverSettings, budget_ms: float):
+    params = pywrapcp.DefaultRoutingSearchParameters()
+    params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, settings.first_solution)
+    params.local_search_metaheuristic = getattr(
+        routing_enums_pb2.LocalSearchMetaheuristic, settings.metaheuristic
+    )
+    params.guided_local_search_lambda_coefficient = settings.gls_lambda
+    params.use_full_propagation = settings.use_full_propagation
+    operators = params.local_search_operators
+    operators.use_lin_kernighan = _BOOL_TRUE if settings.lin_kernighan else _BOOL_FALSE
+    if settings.trim_operators:
+        for name in _MULTI_ROUTE_OPERATORS:
+            setattr(operators, name, _BOOL_FALSE)
+    if settings.solution_limit is not None:
+        params.solution_limit = settings.solution_limit
+    else:
+        params.time_limit.FromMilliseconds(max(1, int(budget_ms)))
+    return params
+
+
+def _trivial(cost: np.ndarray) -> list[int] | None:
+    """Exact answer without a search for up to 3 nodes (every permutation is tried)."""
+    n = len(cost) - 1
+    if n > 3:
+        return None
+    if n <= 1:
+        return list(range(1, n + 1))
+    from itertools import permutations
+
+    return list(min(permutations(range(1, n + 1)), key=lambda o: (route_cost(cost, o), o)))
+
+
+def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Route:
+    """Best route 0 -> all nodes -> 0 found within the budget; ``initial`` (a permutation of 1..n) warm-starts it."""
+    start = time.perf_counter()
+    cost = np.asarray(cost, dtype=np.int64)
+    n = len(cost) - 1
+    if initial is not None and sorted(initial) != list(range(1, n + 1)):
+        raise ValueError(f"initial order is not a permutation of 1..{n}")
+    trivial = _trivial(cost)
+    if trivial is not None:
+        return Route(np.array(trivial, dtype=np.int64), route_cost(cost, trivial), _ms(start), False)
+
+    manager = pywrapcp.RoutingIndexManager(n + 1, 1, 0)
+    routing = pywrapcp.RoutingModel(manager)
+    routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost.tolist()))
+    params = search_parameters(settings, settings.time_limit_ms - _ms(start))
+    routing.CloseModelWithParameters(params)
+
+    assignment, warm = None, False
+    if initial is not None:
+        start_from = routing.ReadAssignmentFromRoutes([[manager.NodeToIndex(int(i)) for i in initial]], True)
+        if start_from is not None:
+            assignment, warm = routing.SolveFromAssignmentWithParameters(start_from, params), True
+    if assignment is None:
+        assignment, warm = routing.SolveWithParameters(params), False
+    if assignment is None:
+        raise RuntimeError(f"OR-Tools found no route (status {routing.status()})")
+    order = _read_order(routing, manager, assignment)
+    return Route(order, route_cost(cost, order), _ms(start), warm)
+
+
+def _read_order(routing, manager, assignment) -> np.ndarray:
+    order, index = [], routing.Start(0)
+    index = assignment.Value(routing.NextVar(index))
+    while not routing.IsEnd(index):
+        order.append(manager.IndexToNode(index))
+        index = assignment.Value(routing.NextVar(index))
+    return np.array(order, dtype=np.int64)
+
+
+def _ms(start: float) -> float:
+    return (time.perf_counter() - start) * 1e3

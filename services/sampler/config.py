@@ -1,0 +1,71 @@
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sge.settings import ServiceSettings, service_config
+
+RoleName = Literal["traversable", "baseline", "obstacle", "interest", "ignore"]
+
+
+class ClassRole(BaseModel):
+    """What one class means to the utility. Fields that do not apply to the role are ignored.
+
+    ``role: interest`` is an object of interest that is not itself driveable (a sign); ``interest: true``
+    makes a traversable, baseline or obstacle class an object of interest as well ("favour the trail").
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    role: RoleName
+    c_a: float | None = None  # traversable: this class's neighbour weight (None: the global c_a)
+    c_b: float | None = None  # obstacle: this class's penalty weight (None: the global c_b)
+    value: float | None = Field(default=None, ge=0)  # baseline (None: baseline_value) / interest (None: 0)
+    interest: bool = False
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_role_name(cls, v: Any) -> Any:
+        return {"role": v} if isinstance(v, str) else v
+
+    @property
+    def is_interest(self) -> bool:
+        return self.role == "interest" or (self.interest and self.role != "ignore")
+
+
+def simulator_roles() -> dict[str, ClassRole]:
+    """Roles of the simulator's classes (schemas/classes.py)."""
+    table = {
+        "traversable": ("ground", "trail", "tunnel_floor"),
+        "baseline": ("grass", "vegetation"),
+        "obstacle": ("mud", "rock", "wall", "door", "tree_trunk", "ceiling"),
+        "interest": ("sign",),
+        "ignore": ("none",),
+    }
+    return {name: ClassRole(role=role) for role, names in table.items() for name in names}
+
+
+class SamplerConfig(ServiceSettings):
+    model_config = service_config("sampler")
+
+    # Eq. (1) coefficients, paper defaults; per-class c_a / c_b in ``roles`` override c_a / c_b.
+    c_a: float = 3.0
+    c_b: float = 5.0
+    c_c: float = 0.2  # 1/pixel
+    c_d: float = 8.0  # 1/m
+    m: int = Field(default=8, ge=1)  # pixels sampled per frame
+    baseline_value: float = Field(default=0.5, ge=0)
+    roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)
+    unknown_class_role: ClassRole = ClassRole(role="ignore")  # names with no entry in ``roles``
+
+    mode: Literal["utility", "uniform"] = "utility"  # uniform: every traversable pixel with valid depth
+    replace: bool = False  # False: m distinct pixels (sequential sampling without replacement)
+    seed: int = 0
+    min_depth: float | None = Field(default=None, ge=0)  # m; None: the camera's depth_min
+    max_depth: float | None = Field(default=None, gt=0)  # m; None: the camera's depth_max
+
+    debug: bool = False  # publish the Fig. 3 panels on SAMPLER_DEBUG
+    pair_tolerance_s: float = Field(default=1e-3, ge=0)  # labels and depth belong to one frame
+    pair_queue: int = Field(default=4, ge=1)  # unpaired labels / depth images kept of each
+    max_pose_age_s: float = Field(default=0.1, ge=0)  # pose lookup tolerance around the frame stamp
+    pose_buffer: int = Field(default=200, ge=1)
+    max_pending_frames: int = Field(default=2, ge=0)  # sampled frames waiting for their pose

@@ -1,0 +1,175 @@
+"""One frame's waypoint selection: utility U (eq. 1), distribution P (eq. 2), m sampled pixels.
+
+Pure numpy/OpenCV on arrays and schema objects; no bus. Projection lives in ``projection.py``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from schemas import CameraInfo
+from services.sampler.config import SamplerConfig
+from services.sampler.utility import RoleTable, present_ids, role_table, uniform, utility
+
+MAX_DRAWS_PER_SAMPLE = 64  # rejection draws per wanted pixel before the exact fallback
+
+
+class SamplerError(Exception):
+    """A frame that cannot be sampled at all (the node drops it and counts the subclass)."""
+
+    counter = "dropped_bad_frame"
+
+
+class FrameMismatch(SamplerError):
+    counter = "dropped_size_mismatch"
+
+
+@dataclass
+class Selection:
+    """The sampled pixels of one frame, and the maps they were drawn from."""
+
+    pixels: np.ndarray  # (m, 2) int32, (u, v)
+    utility: np.ndarray  # (m,) float32, U at the pixels
+    depth: np.ndarray  # (m,) float32, z at the pixels (m)
+    U: np.ndarray  # (H, W) float32
+    total: float  # sum of U
+    reason: str = ""  # why nothing was sampled
+    unknown_present: tuple[str, ...] = ()  # class names in view that had no role
+    ids_beyond_table: bool = False  # label ids >= len(classes) in view
+
+    @property
+    def empty(self) -> bool:
+        return len(self.pixels) == 0
+
+    @property
+    def P(self) -> np.ndarray:
+        return probability(self.U, self.total)
+
+
+def probability(U: np.ndarray, total: float | None = None) -> np.ndarray:
+    """Eq. (2): P = U / sum U (float64; all zeros when the sum is zero)."""
+    total = float(U.sum(dtype=np.float64)) if total is None else total
+    return U / total if total > 0 else np.zeros(U.shape)
+
+
+def sample_indices(U: np.ndarray, m: int, rng: np.random.Generator, replace: bool) -> np.ndarray:
+    """m flat indices drawn from P = U / sum U: one cumulative sum (O(n)) and m binary searches.
+
+    Without replacement it is successive sampling: each pixel is the first draw of an i.i.d. stream
+    from P that is not already chosen, i.e. a draw from P renormalised over the pixels not yet taken.
+    Fewer than m come back only when fewer than m pixels have U > 0.
+    """
+    flat = U.ravel()
+    cdf = np.cumsum(flat, dtype=np.float64)
+    total = cdf[-1] if len(cdf) else 0.0
+    if not total > 0:
+        return np.zeros(0, np.int64)
+    # side="right": a draw never lands on a pixel with U = 0 (a flat step of the cdf).
+    draw = lambda k: np.searchsorted(cdf, rng.random(k) * total, side="right")  # noqa: E731
+    if replace:
+        return draw(m)
+    chosen: dict[int, None] = {}
+    for _ in range(MAX_DRAWS_PER_SAMPLE):
+        for i in draw(m - len(chosen)).tolist():
+            chosen.setdefault(i, None)
+            if len(chosen) == m:
+                return np.fromiter(chosen, np.int64)
+    return _sample_exactly(flat, list(chosen), m, rng)
+
+
+def _sample_exactly(flat: np.ndarray, chosen: list[int], m: int, rng: np.random.Generator) -> np.ndarray:
+    """Fallback when the pixels already taken hold almost all the mass: remove them and redraw."""
+    weights = flat.astype(np.float64)
+    weights[chosen] = 0.0
+    while len(chosen) < m:
+        cdf = np.cumsum(weights)
+        if not cdf[-1] > 0:
+            break
+        i = int(np.searchsorted(cdf, rng.random() * cdf[-1], side="right"))
+        chosen.append(i)
+        weights[i] = 0.0
+    return np.asarray(chosen, np.int64)
+
+
+def depth_range(config: SamplerConfig, camera: CameraInfo) -> tuple[float, float]:
+    z_min = camera.depth_min if config.min_depth is None else config.min_depth
+    z_max = camera.depth_max if config.max_depth is None else config.max_depth
+    return z_min, z_max
+
+
+class Sampler:
+    """Holds the configuration, the seeded RNG and the role tables resolved per class-name table."""
+
+    def __init__(self, config: SamplerConfig):
+        self.config = config
+        self.rng = np.random.default_rng(config.seed)
+        self._tables: dict[tuple[str, ...], RoleTable] = {}
+
+    def reconfigure(self, config: SamplerConfig) -> None:
+        if config.seed != self.config.seed:
+            self.rng = np.random.default_rng(config.seed)
+        self.config = config
+        self._tables.clear()
+
+    def table(self, classes: list[str] | tuple[str, ...]) -> RoleTable:
+        key = tuple(classes)
+        if key not in self._tables:
+            self._tables[key] = role_table(key, self.config)
+        return self._tables[key]
+
+    def utility_map(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo, present=None):
+        check_frame(labels, depth, camera)
+        table = self.table(classes)
+        z_range = depth_range(self.config, camera)
+        if self.config.mode == "uniform":
+            return uniform(labels, depth, table, z_range)
+        return utility(labels, depth, table, self.config, z_range, present)
+
+    def select(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo) -> Selection:
+        check_frame(labels, depth, camera)
+        present = present_ids(labels)
+        U = self.utility_map(labels, depth, classes, camera, present)
+        total = float(U.sum(dtype=np.float64))
+        flat = sample_indices(U, self.config.m, self.rng, self.config.replace) if total > 0 else np.zeros(0, int)
+        v, u = np.divmod(flat, labels.shape[1])
+        selection = Selection(
+            pixels=np.column_stack([u, v]).astype(np.int32),
+            utility=U.ravel()[flat].astype(np.float32),
+            depth=depth.ravel()[flat].astype(np.float32),
+            U=U,
+            total=total,
+        )
+        self._describe(selection, present, labels, depth, classes, camera)
+        return selection
+
+    def _describe(self, selection: Selection, present, labels, depth, classes, camera: CameraInfo) -> None:
+        """Input warnings, and the reason when nothing could be sampled."""
+        ids = np.flatnonzero(present)
+        table = self.table(classes)
+        selection.unknown_present = tuple(sorted({classes[i] for i in ids if i < len(classes)} & set(table.unknown)))
+        selection.ids_beyond_table = bool(len(ids)) and int(ids[-1]) >= len(classes)
+        if selection.empty:
+            selection.reason = empty_reason(labels, depth, table, depth_range(self.config, camera))
+
+
+def check_frame(labels: np.ndarray, depth: np.ndarray, camera: CameraInfo) -> None:
+    if labels.ndim != 2 or labels.size == 0:
+        raise FrameMismatch(f"label image has shape {labels.shape}")
+    if labels.shape != depth.shape:
+        raise FrameMismatch(f"labels {labels.shape} and depth {depth.shape} differ in size")
+    if (camera.height, camera.width) != labels.shape:
+        raise FrameMismatch(f"camera info is {camera.width}x{camera.height}, labels {labels.shape[1]}x{labels.shape[0]}")
+
+
+def empty_reason(labels: np.ndarray, depth: np.ndarray, table: RoleTable, z_range: tuple[float, float]) -> str:
+    valid = (depth >= z_range[0]) & (depth <= z_range[1])
+    if not valid.any():
+        return f"no pixel has valid depth in [{z_range[0]:g}, {z_range[1]:g}] m"
+    usable = table.traversable[labels].astype(bool) | (table.base[labels] > 0)
+    if not usable.any():
+        return "no traversable or baseline pixel (all obstacle, ignored or unknown classes)"
+    if not (usable & valid).any():
+        return "no traversable or baseline pixel has valid depth"
+    return "utility is zero everywhere after rectification"

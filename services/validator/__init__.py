@@ -1,0 +1,1 @@
+"""Validator: boundary, traversability (LiDAR height grid), taboo-sphere and explored-voxel checks."""

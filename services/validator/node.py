@@ -1,0 +1,72 @@
+"""Validator node. Its taboo and explored views are not persisted: on start it asks the supervisor for
+them (the supervisor serves both), and the supervisor republishes the taboo list on every change and
+the whole explored set periodically, so a restarted validator converges within one period anyway.
+The height grid is local and rebuilt from the next scans."""
+
+from __future__ import annotations
+
+from schemas import ExploredUpdate, Odometry, PointCloud, TabooList, WaypointCandidates
+from schemas.keys import CANDIDATES, EXPLORED, ODOM, REGISTERED_SCAN, TABOO, WAYPOINTS
+from services.validator.config import ValidatorConfig
+from services.validator.core import Validator, ValidatorError, empty_batch
+from sge.bus import Bus
+from sge.node import Node
+
+
+class ValidatorNode(Node):
+    name = "validator"
+
+    def __init__(self, bus: Bus, config: ValidatorConfig):
+        super().__init__(bus, config)
+        self.core = Validator(config)
+        bus.subscribe(ODOM, self.on_odom)
+        bus.subscribe(REGISTERED_SCAN, self.on_scan)
+        bus.subscribe(TABOO, self.on_taboo)
+        bus.subscribe(EXPLORED, self.on_explored)
+        bus.subscribe(CANDIDATES, self.on_candidates)
+        if config.request_state_on_start:
+            self._request_state()
+
+    def _request_state(self) -> None:
+        for msg in self.bus.request(TABOO, timeout=0.5):
+            self.on_taboo(msg)
+        for msg in self.bus.request(EXPLORED, timeout=0.5):
+            self.on_explored(msg)
+
+    def reconfigure(self, config: ValidatorConfig) -> None:
+        self.core.reconfigure(config)
+
+    def on_odom(self, msg: Odometry) -> None:
+        self.core.set_robot(msg.pose.position.array())
+
+    def on_scan(self, scan: PointCloud) -> None:
+        try:
+            with self.timings.stage("height_grid"):
+                self.core.add_scan(scan)
+        except ValidatorError as e:
+            self._dropped(e, "scan")
+
+    def on_taboo(self, msg: TabooList) -> None:
+        try:
+            self.core.set_taboo(msg)
+        except ValidatorError as e:
+            self._dropped(e, "taboo list")
+
+    def on_explored(self, msg: ExploredUpdate) -> None:
+        self.core.add_explored(msg)
+
+    def on_candidates(self, msg: WaypointCandidates) -> None:
+        try:
+            with self.timings.stage("validate"):
+                out, _ = self.core.validate(msg)
+        except ValidatorError as e:
+            self._dropped(e, "candidate batch")
+            out = empty_batch(msg, e.reason)
+        for reason, count in out.rejected.items():
+            self.counters[f"rejected.{reason}"] += count
+        self.counters["accepted"] += len(out.points)
+        self.bus.publish(WAYPOINTS, out)
+
+    def _dropped(self, error: ValidatorError, what: str) -> None:
+        self.counters[f"dropped.{error.reason}"] += 1
+        self.log.warning("dropped %s: %s", what, error)

@@ -1,0 +1,60 @@
+"""Run a whole mission in one process on the in-memory bus: virtual time, fast and repeatable."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import logging
+import tempfile
+from pathlib import Path
+
+from sge.bus import MemoryHub
+from sge.mission.config import MissionConfig
+from sge.mission.monitor import MissionRecord, Monitor
+from sge.mission.variants import service_overrides, services
+from sge.node import Node
+from sge.services import SERVICES
+from sge.settings import ServiceSettings
+
+log = logging.getLogger("sge.mission")
+
+
+def service_classes(module: str) -> tuple[type[ServiceSettings], type[Node]]:
+    """The config and node classes a service package defines in its config.py and node.py."""
+
+    def defined(mod, base):
+        found = [c for _, c in inspect.getmembers(mod, inspect.isclass) if issubclass(c, base) and c.__module__ == mod.__name__]
+        if len(found) != 1:
+            raise LookupError(f"{mod.__name__}: expected one {base.__name__} subclass, found {len(found)}")
+        return found[0]
+
+    config = importlib.import_module(f"{module}.config")
+    node = importlib.import_module(f"{module}.node")
+    return defined(config, ServiceSettings), defined(node, Node)
+
+
+def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> MissionRecord:
+    hub = MemoryHub(mission.robot)
+    overrides = service_overrides(mission)
+    with tempfile.TemporaryDirectory(prefix="sge-state-") as tmp:
+        state = Path(state_dir or tmp)
+        nodes = []
+        for name in services(mission):
+            config_cls, node_cls = service_classes(SERVICES[name].module)
+            values = {"robot": mission.robot, **overrides.get(name, {})}
+            if "state_dir" in config_cls.model_fields:
+                values["state_dir"] = str(state / name)
+            if name == "sim_bridge":
+                values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
+                values["results_dir"] = str(mission.results_dir)
+            nodes.append(node_cls(hub.bus(), config_cls.load(None, **values)))
+        monitor = Monitor(hub.bus())
+        hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
+        for node in nodes:
+            finish = getattr(node, "finish", None)
+            if finish is not None:
+                finish()
+        hub.drain()
+    log.info("%s on %s seed %d: %s after %.0f s sim", mission.label, mission.world, mission.seed,
+             monitor.record.progress.state, monitor.record.sim_time)
+    return monitor.record

@@ -1,0 +1,98 @@
+"""The results folder of a mission: metrics JSON, trajectory, explored volume over time, top-down map."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from sge.mission.config import MissionConfig  # noqa: E402
+from sge.mission.monitor import MissionRecord  # noqa: E402
+
+
+def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = None) -> dict:
+    """Stable keys: explored_volume, coverage, distance, time, stuck_events (and more)."""
+    m = record.metrics
+    return {
+        "world": mission.world,
+        "seed": mission.seed,
+        "planner": mission.label,
+        "explored_volume": m.explored_volume,
+        "explorable_volume": m.explorable_volume,
+        "coverage": m.coverage,
+        "distance": m.distance,
+        "time": m.time,
+        "stuck_events": m.stuck_events,
+        "collisions": m.collisions,
+        "class_share": m.class_share,
+        "complete": record.progress.complete,
+        "end_reason": record.progress.reason or ("budget" if not record.progress.complete else ""),
+        "sim_time": record.sim_time,
+        "visited": record.progress.visited,
+        "failed": record.progress.failed,
+        "relocations": record.progress.relocations,
+        "taboo_regions_total": len(record.taboo_seen),
+        "plans": record.plans,
+        **(extra or {}),
+    }
+
+
+def write_results(out: Path, mission: MissionConfig, record: MissionRecord, extra: dict | None = None) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    result = summary(mission, record, extra)
+    (out / "metrics.json").write_text(json.dumps(result, indent=2))
+    with open(out / "trajectory.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["t", "x", "y", "z"])
+        w.writerows(record.trajectory)
+    plot_volume(out / "explored_volume.png", record, mission)
+    plot_map(out / "map.png", record, mission)
+    return result
+
+
+def plot_volume(path: Path, record: MissionRecord, mission: MissionConfig) -> None:
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    if record.metrics_series:
+        t, v, _ = np.array(record.metrics_series).T
+        ax.plot(t, v, color="tab:blue")
+    if record.metrics.explorable_volume > 0:
+        ax.axhline(record.metrics.explorable_volume, ls="--", color="grey", label="explorable")
+        ax.legend(loc="lower right")
+    ax.set(xlabel="sim time (s)", ylabel="explored volume (m³)", title=f"{mission.label} on {mission.world}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_map(path: Path, record: MissionRecord, mission: MissionConfig, background=None) -> None:
+    fig, ax = plt.subplots(figsize=(7, 7))
+    if background is not None:
+        image, extent = background
+        ax.imshow(image, extent=extent, origin="lower", alpha=0.6)
+    if record.explored:
+        v = np.array(sorted(record.explored), dtype=float) * record.explored_voxel
+        ax.scatter(v[:, 0], v[:, 1], s=2, color="tab:blue", alpha=0.25, label="explored (supervisor)")
+    if record.graph is not None and len(record.graph.edges):
+        nodes = record.graph.nodes
+        ax.add_collection(LineCollection(nodes[record.graph.edges][:, :, :2], colors="orange", linewidths=0.6))
+        ax.plot(nodes[:, 0], nodes[:, 1], ".", color="orange", ms=3, label="relocation graph")
+    for cx, cy, _, h in record.taboo_seen.values():
+        ax.add_patch(Rectangle((cx - h, cy - h), 2 * h, 2 * h, color="red", alpha=0.3))
+    if record.trajectory:
+        tr = np.array(record.trajectory)
+        ax.plot(tr[:, 1], tr[:, 2], color="green", lw=1.2, label="trajectory")
+        ax.plot(tr[0, 1], tr[0, 2], "k^", label="start")
+    ax.set_aspect("equal")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title=f"{mission.label} on {mission.world} (red: taboo regions)")
+    ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

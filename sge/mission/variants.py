@@ -1,0 +1,39 @@
+"""Planner variants and ablations as per-service configuration: baselines swap in by config alone."""
+
+from __future__ import annotations
+
+from sge.mission.config import MissionConfig
+from sge.settings import deep_merge
+
+SGE_SERVICES = ("sim_bridge", "odometry", "segmentation", "sampler", "validator", "planner", "supervisor")
+FRONTIER_SERVICES = ("sim_bridge", "odometry", "frontier")
+
+ABLATIONS: dict[str, dict[str, dict]] = {
+    "no_taboo": {"supervisor": {"taboo_enabled": False}},
+    "no_relocation": {"supervisor": {"relocation_enabled": False}},
+    "no_ca": {"sampler": {"c_a": 0.0}},
+    "no_cb": {"sampler": {"c_b_scale": 0.0}},
+    "no_cd": {"sampler": {"c_d": 0.0}},
+    # The trail is the object of interest, with slightly higher c_a and c_c (paper, Table III).
+    "trail_interest": {"sampler": {"classes": {"trail": {"role": "traversable", "interest": True, "c_a": 4.0}},
+                                   "c_c": 0.3}},
+}
+
+
+def services(mission: MissionConfig) -> tuple[str, ...]:
+    return FRONTIER_SERVICES if mission.planner == "frontier" else SGE_SERVICES
+
+
+def service_overrides(mission: MissionConfig) -> dict[str, dict]:
+    """Config values per service for this mission, on top of each service's defaults or YAML file."""
+    out: dict[str, dict] = {
+        "sim_bridge": {"world": mission.world, "seed": mission.seed, "real_time_factor": mission.real_time_factor,
+                       "max_sim_time": mission.budget_s},
+        "sampler": {"seed": mission.seed},
+    }
+    if mission.planner == "sge_uniform":
+        out = deep_merge(out, {"sampler": {"mode": "uniform"}})
+    for name in mission.ablations:
+        out = deep_merge(out, ABLATIONS[name])
+    out = deep_merge(out, mission.overrides)
+    return {name: values for name, values in out.items() if name in services(mission)}

@@ -1,0 +1,67 @@
+"""A Zenoh router as a Python session: what clients behind it (compose services, the GPU box) connect to.
+
+``python -m sge.router --config deploy/zenoh/router.json5 [--listen tcp/127.0.0.1:7447] [--max-seconds N]``.
+Listen endpoints come from the file, then ``SGE_ROUTER_LISTEN`` (a JSON list), then ``--listen``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import sys
+import threading
+from pathlib import Path
+
+import zenoh
+
+from sge.bus.session import ZenohSettings, open_session
+
+log = logging.getLogger("sge.router")
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="sge-router", description="Zenoh router for SGE services")
+    p.add_argument("--config", type=Path, help="zenoh JSON5 file (deploy/zenoh/router.json5)")
+    p.add_argument("--listen", action="append", default=[], help="listen endpoint, repeatable; overrides the file")
+    p.add_argument("--max-seconds", type=float, help="stop after this many seconds")
+    return p.parse_args(argv)
+
+
+def listen_endpoints(args: argparse.Namespace) -> list[str]:
+    if args.listen:
+        return args.listen
+    from_env = os.environ.get("SGE_ROUTER_LISTEN")
+    if from_env:
+        endpoints = json.loads(from_env)
+        if not isinstance(endpoints, list) or not all(isinstance(e, str) for e in endpoints):
+            raise ValueError(f"SGE_ROUTER_LISTEN must be a JSON list of endpoints, got {from_env!r}")
+        return endpoints
+    return []
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level="INFO", format="%(asctime)s %(levelname)s %(name)s: %(message)s", datefmt="%H:%M:%S")
+    args = parse_args(argv)
+    try:
+        settings = ZenohSettings(mode="router", config_file=args.config, listen=listen_endpoints(args))
+        session = open_session(settings)
+    except (ValueError, zenoh.ZError) as e:
+        print(f"sge-router: cannot start: {e}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda signum, _frame: stop.set())
+    log.info("router %s listening on %s", session.info.zid(), settings.listen or "the file's endpoints")
+    try:
+        stop.wait(args.max_seconds)
+    finally:
+        session.close()
+    log.info("router stopped")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

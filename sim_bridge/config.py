@@ -1,0 +1,87 @@
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from sge.settings import ServiceSettings, service_config
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class LidarSettings(_Section):
+    beams: int = Field(16, gt=0)
+    fov_deg: float = 30.0  # vertical, centred on the horizon: ±15°
+    # 900 columns (0.4°) instead of a real VLP-16's 1800 at 10 Hz: a quarter of the rays, same vertical
+    # pattern, still ~7 cm between columns at 10 m.
+    columns: int = Field(900, gt=0)
+    min_range: float = 0.1  # m
+    max_range: float = 130.0  # m
+    noise_sigma: float = 0.008  # m, along the ray
+    height: float = 0.75  # m above base_link (on the ground)
+    rate_hz: float = Field(5.0, gt=0)
+    offset_s: float = 0.0  # first sweep's stamp
+
+
+class CameraSettings(_Section):
+    width: int = Field(320, gt=0)
+    height: int = Field(240, gt=0)
+    hfov_deg: float = Field(90.0, gt=0, lt=180)
+    depth_min: float = 0.2  # m
+    depth_max: float = 20.0  # m
+    render_range: float = 120.0  # m; colour and labels beyond depth_max, sky beyond this
+    mount_xyz: tuple[float, float, float] = (0.3, 0.0, 0.6)  # base_link -> optical frame origin
+    pitch_deg: float = 10.0  # downwards, so the ground ahead is in view
+    depth_noise_rel: float = 0.005  # sigma = rel * depth
+    dropout: float = 0.005  # share of valid depth pixels returned as 0
+    rgb_noise: float = 2.0  # sigma in 8-bit levels
+    rate_hz: float = Field(5.0, gt=0)
+    offset_s: float = 0.1  # frames between sweeps, so the two streams have their own stamps
+
+
+class VehicleSettings(_Section):
+    max_speed: float = 2.0  # m/s, forward only
+    max_yaw_rate_deg: float = 90.0  # deg/s
+    max_accel: float = 2.5  # m/s^2
+    radius: float = 0.3  # m, footprint for collision probes
+    max_step: float = 0.2  # m, highest step it climbs
+    max_slope_deg: float = 25.0
+    probe_heights: tuple[float, ...] = (0.25, 0.55, 0.85)  # m above the ground
+    mud_mode: Literal["crawl", "stuck"] = "stuck"
+    mud_speed_factor: float = 0.1  # crawl: speed cap = factor * max_speed
+    stuck_duration_s: float = 30.0  # stuck: immobile this long on entering mud
+
+
+class NavSettings(_Section):
+    window_m: float = 40.0  # rolling height grid around the robot
+    cell_m: float = 0.25
+    obstacle_height: float = 0.15  # m above the local ground
+    ground_window: int = 3  # cells: local ground = lowest point in this neighbourhood
+    overhang_clearance: float = 1.2  # m above base_link: higher returns (ceilings, canopies) are ignored
+    inflation_m: float = 0.6  # high cost this close to an obstacle; lethal within the vehicle radius
+    goal_tolerance: float = 0.75  # m, in xy
+    level_tolerance: float = 1.0  # m; at the goal's xy but further than this in z: another level
+    progress_timeout_s: float = 20.0  # sim time without getting 0.5 m closer
+    replan_period_s: float = 1.0
+    lookahead_m: float = 1.2
+
+
+class SimConfig(ServiceSettings):
+    model_config = service_config("sim_bridge")
+
+    world: str = "box"  # generator name (sim_bridge.worlds) or a mesh file path
+    seed: int = 0
+    real_time_factor: float = Field(1.0, gt=0)
+    physics_dt: float = Field(0.05, gt=0, le=0.2)
+    metrics_rate_hz: float = 1.0
+    nav_status_rate_hz: float = 1.0
+    max_sim_time: float = 0.0  # s; 0 = until stopped
+    results_dir: str = "results/sim"
+    results_period_s: float = 30.0  # sim time between metrics.json / trajectory.csv rewrites
+    explorable_volume: bool = True  # compute (or load from cache) the ground truth for coverage
+    cache_dir: str = "results/cache"
+    camera_enabled: bool = True
+    lidar: LidarSettings = LidarSettings()
+    camera: CameraSettings = CameraSettings()
+    vehicle: VehicleSettings = VehicleSettings()
+    nav: NavSettings = NavSettings()

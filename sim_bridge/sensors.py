@@ -1,0 +1,180 @@
+"""Ray-cast sensors: a VLP-16-like spinning LiDAR and a forward RGB-D camera with ground-truth labels."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from schemas.classes import CLASSES
+from schemas.geometry import Pose
+from sim_bridge.config import CameraSettings, LidarSettings
+from sim_bridge.world import World
+
+try:
+    from sim_bridge.palette import palette_array
+
+    PALETTE_RGB = palette_array().astype(np.float32)
+except ImportError:  # the world helper's palette is optional; grey shades keep classes apart
+    PALETTE_RGB = np.linspace(60, 220, len(CLASSES))[:, None].repeat(3, axis=1).astype(np.float32)
+
+SUN = np.float32([0.35, 0.25, 0.9]) / np.linalg.norm([0.35, 0.25, 0.9]).astype(np.float32)
+# Texture strength per class: fine grain and coarse blotches (vegetation busy, walls calm).
+GRAIN = {"grass": 0.35, "vegetation": 0.45, "mud": 0.3, "trail": 0.25, "rock": 0.3, "tree_trunk": 0.3}
+BLOTCH = {"grass": 0.3, "vegetation": 0.35, "mud": 0.4, "trail": 0.2, "ground": 0.2, "tunnel_floor": 0.3}
+GRAIN_AMP = np.float32([GRAIN.get(c, 0.12) for c in CLASSES])
+BLOTCH_AMP = np.float32([BLOTCH.get(c, 0.12) for c in CLASSES])
+
+
+def base_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
+    """world -> base_link of the level vehicle."""
+    t = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    t[:2, :2] = [[c, -s], [s, c]]
+    t[:3, 3] = (x, y, z)
+    return t
+
+
+def _hash01(cells: np.ndarray) -> np.ndarray:
+    """Deterministic value in [0, 1) per integer lattice cell (N, 3) int32: texture fixed to the world."""
+    h = cells[:, 0] * np.int32(-1640531535) ^ cells[:, 1] * np.int32(805459861) ^ cells[:, 2] * np.int32(1274126177)
+    h ^= h >> 13
+    h *= np.int32(-2048144789)
+    h ^= h >> 16
+    return (h & 0xFFFF).astype(np.float32) / np.float32(65536.0)
+
+
+@dataclass
+class LidarScan:
+    points: np.ndarray  # (N, 3) float32 in the lidar frame
+    time: np.ndarray  # (N,) float32, s after the sweep's stamp
+    world: np.ndarray  # (N, 3) float64 returns in the world frame (noisy, as measured)
+    classes: np.ndarray  # (N,) uint8 class of the surface hit
+
+
+class Lidar:
+    """Beams × columns rays; columns sweep counter-clockwise from +x over one period.
+
+    Every ray is cast from the pose at the stamp (no motion distortion); per-point times still give
+    each column's place in the sweep so deskewing code has its input."""
+
+    def __init__(self, settings: LidarSettings):
+        self.settings = s = settings
+        elevation = np.deg2rad(np.linspace(-s.fov_deg / 2, s.fov_deg / 2, s.beams) if s.beams > 1 else [0.0])
+        azimuth = 2 * np.pi * np.arange(s.columns) / s.columns
+        az, el = np.meshgrid(azimuth, elevation, indexing="ij")  # column-major: one column's beams together
+        dirs = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=-1).reshape(-1, 3)
+        self.dirs = dirs.astype(np.float32)
+        self.ray_time = np.repeat(np.arange(s.columns) / s.columns / s.rate_hz, len(elevation)).astype(np.float32)
+        self.mount = Pose.planar(0.0, 0.0, s.height)  # base_link -> lidar
+
+    @property
+    def rays(self) -> int:
+        return len(self.dirs)
+
+    def cast(self, world: World, world_T_base: np.ndarray):
+        """Noise-free ranges and faces of every ray, with the lidar's world pose."""
+        world_T_lidar = world_T_base @ self.mount.matrix()
+        dirs_world = self.dirs @ world_T_lidar[:3, :3].T.astype(np.float32)
+        ranges, faces = world.cast(world_T_lidar[:3, 3], dirs_world, self.settings.max_range)
+        return ranges, faces, world_T_lidar, dirs_world
+
+    def scan(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> LidarScan:
+        ranges, faces, world_T_lidar, dirs_world = self.cast(world, world_T_base)
+        if rng is not None:
+            ranges = ranges + rng.standard_normal(len(ranges), dtype=np.float32) * np.float32(self.settings.noise_sigma)
+        keep = np.isfinite(ranges) & (ranges >= self.settings.min_range) & (ranges <= self.settings.max_range)
+        r = ranges[keep][:, None]
+        points = self.dirs[keep] * r
+        world_points = world_T_lidar[:3, 3] + dirs_world[keep].astype(np.float64) * r
+        return LidarScan(points, self.ray_time[keep], world_points, world.face_class[faces[keep]])
+
+
+@dataclass
+class CameraFrame:
+    rgb: np.ndarray  # (H, W, 3) uint8
+    depth: np.ndarray  # (H, W) float32, m along the optical axis, 0 = no return
+    labels: np.ndarray  # (H, W) uint8 class ids
+
+
+class Camera:
+    """Pinhole camera; pixel (u, v) centres at integer coordinates, principal point at the image centre."""
+
+    def __init__(self, settings: CameraSettings):
+        self.settings = s = settings
+        self.fx = self.fy = (s.width / 2) / np.tan(np.deg2rad(s.hfov_deg) / 2)
+        self.cx, self.cy = (s.width - 1) / 2, (s.height - 1) / 2
+        u, v = np.meshgrid(np.arange(s.width), np.arange(s.height))
+        rays = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones(u.shape)], axis=-1).reshape(-1, 3)
+        self.dirs = (rays / np.linalg.norm(rays, axis=1, keepdims=True)).astype(np.float32)
+        # optical axes in base_link: x right = -y, y down = -z, z forward = +x; then pitched down.
+        optical = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+        base_T_optical = np.eye(4)
+        base_T_optical[:3, :3] = Rotation.from_euler("y", s.pitch_deg, degrees=True).as_matrix() @ optical
+        base_T_optical[:3, 3] = s.mount_xyz
+        self.base_T_optical = base_T_optical
+        self.mount = Pose.from_matrix(base_T_optical)
+
+    def world_T_optical(self, world_T_base: np.ndarray) -> np.ndarray:
+        return world_T_base @ self.base_T_optical
+
+    def project(self, points_world: np.ndarray, world_T_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel coordinates (N, 2) and depth (N,) of world points."""
+        optical_T_world = np.linalg.inv(self.world_T_optical(world_T_base))
+        p = np.asarray(points_world, float).reshape(-1, 3) @ optical_T_world[:3, :3].T + optical_T_world[:3, 3]
+        uv = np.column_stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy])
+        return uv, p[:, 2]
+
+    def pixel_ray(self, uv: np.ndarray, world_T_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World origin and unit directions of the rays through (possibly fractional) pixels."""
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        rays = np.column_stack([(uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy, np.ones(len(uv))])
+        t = self.world_T_optical(world_T_base)
+        dirs = rays @ t[:3, :3].T
+        return t[:3, 3], dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
+
+    def render(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> CameraFrame:
+        s = self.settings
+        t = self.world_T_optical(world_T_base)
+        dirs = self.dirs @ t[:3, :3].T.astype(np.float32)
+        ranges, faces = world.cast(t[:3, 3], dirs, s.render_range)
+        hit = faces >= 0
+        labels = np.where(hit, world.face_class[np.maximum(faces, 0)], 0).astype(np.uint8)
+        rgb = self._shade(world, t[:3, 3], dirs, ranges, faces, hit, labels, rng)
+        depth = self._depth(ranges, hit, rng)
+        shape = (s.height, s.width)
+        return CameraFrame(rgb.reshape(*shape, 3), depth.reshape(shape), labels.reshape(shape))
+
+    def _depth(self, ranges: np.ndarray, hit: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        s = self.settings
+        z = np.where(hit, ranges * self.dirs[:, 2], np.float32(0))
+        if rng is not None:
+            z = z * (1 + rng.standard_normal(len(z), dtype=np.float32) * np.float32(s.depth_noise_rel))
+            z[rng.random(len(z), dtype=np.float32) < s.dropout] = 0
+        z[(z < s.depth_min) | (z > s.depth_max)] = 0
+        return z.astype(np.float32)
+
+    def _shade(self, world, origin, dirs, ranges, faces, hit, labels, rng) -> np.ndarray:
+        """Class colour × world-fixed texture × Lambert (two-sided faces); sky gradient where nothing is hit."""
+        sky_t = np.clip(dirs[:, 2] * 2 + 0.3, 0, 1)[:, None]
+        rgb = (1 - sky_t) * np.float32([200, 215, 235]) + sky_t * PALETTE_RGB[0]
+        idx = np.nonzero(hit)[0]
+        if len(idx):
+            d = dirs[idx]
+            p = (origin - world._offset).astype(np.float32) + d * ranges[idx, None]
+            normals = world.face_normals[faces[idx]]
+            facing = np.where(np.einsum("ij,ij->i", normals, d) > 0, np.float32(-1), np.float32(1))
+            lambert = 0.4 + 0.6 * np.maximum(0, (normals @ SUN) * facing)
+            cls = labels[idx]
+            grain = _hash01(np.floor(p * 12).astype(np.int32)) - 0.5
+            blotch = _hash01(np.floor(p * 1.5).astype(np.int32) + 7919) - 0.5
+            tone = 1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * blotch
+            tint = 1 + 0.12 * (_hash01(np.floor(p * 0.5).astype(np.int32) + 31) - 0.5)
+            colour = PALETTE_RGB[cls] * (tone * lambert)[:, None]
+            colour[:, 1] *= tint
+            fog = np.exp(-ranges[idx] / np.float32(150.0))[:, None]
+            rgb[idx] = fog * colour + (1 - fog) * rgb[idx]
+        if rng is not None and self.settings.rgb_noise > 0:
+            rgb += rng.standard_normal(rgb.shape, dtype=np.float32) * np.float32(self.settings.rgb_noise)
+        return np.clip(rgb, 0, 255).astype(np.uint8)
