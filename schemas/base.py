@@ -60,6 +60,8 @@ def _equal(a: Any, b: Any) -> bool:
         return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
     if isinstance(a, list | tuple) and isinstance(b, list | tuple):
         return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, BaseModel) and isinstance(b, BaseModel):  # field by field, so a nested NaN equals itself
+        return type(a) is type(b) and all(_equal(getattr(a, k), getattr(b, k)) for k in type(a).model_fields)
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
     if isinstance(a, float) and isinstance(b, float) and a != a and b != b:

@@ -8,6 +8,7 @@ against the buffer and against the model's declared dtype and rank, and raises `
 from __future__ import annotations
 
 import json
+import math
 import struct
 from typing import Any, TypeVar
 
@@ -63,19 +64,21 @@ def _read_arrays(descriptors: Any, body: memoryview) -> list[np.ndarray]:
     for d in descriptors:
         try:
             dtype, shape, offset, nbytes = d
-            shape = tuple(int(s) for s in shape)
         except (TypeError, ValueError) as e:
             raise DecodeError(f"bad array descriptor {d!r}") from e
-        if dtype not in _ALLOWED_DTYPES:
+        if not isinstance(dtype, str) or dtype not in _ALLOWED_DTYPES:
             raise DecodeError(f"array dtype {dtype!r} not allowed")
+        if not isinstance(shape, list) or not all(type(v) is int for v in [*shape, offset, nbytes]):
+            raise DecodeError(f"bad array descriptor {d!r}: shape, offset and length must be integers")
+        shape = tuple(shape)
         if any(s < 0 for s in shape) or offset < 0:
             raise DecodeError(f"negative shape or offset in {d!r}")
-        expected = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+        expected = math.prod(shape) * np.dtype(dtype).itemsize  # Python ints: no overflow
         if expected != nbytes:
             raise DecodeError(f"array {shape} {dtype} needs {expected} bytes, descriptor says {nbytes}")
         if offset + nbytes > len(body):
             raise DecodeError(f"array at {offset}+{nbytes} runs past the {len(body)}-byte payload")
-        out.append(np.frombuffer(body, dtype=dtype, count=int(np.prod(shape)), offset=offset).reshape(shape))
+        out.append(np.frombuffer(body, dtype=dtype, count=math.prod(shape), offset=offset).reshape(shape))
     return out
 
 

@@ -30,7 +30,14 @@ def main(argv: list[str] | None = None) -> int:
     if argv[0] not in COMMANDS:
         print(f"sge: unknown command {argv[0]!r}\n\n{usage()}", file=sys.stderr)
         return 2
-    module = importlib.import_module(COMMANDS[argv[0]][0])
+    name = COMMANDS[argv[0]][0]
+    try:
+        module = importlib.import_module(name)
+    except ModuleNotFoundError as e:
+        if e.name is None or not name.startswith(e.name):
+            raise
+        print(f"sge {argv[0]}: not available yet ({name} does not exist in this checkout)", file=sys.stderr)
+        return 2
     return int(module.main(argv[1:]) or 0)
 
 

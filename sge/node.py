@@ -70,6 +70,9 @@ class Node:
     def reconfigure(self, config: ServiceSettings) -> None:
         """Apply a new configuration; nodes whose state depends on config override this."""
 
+    def close(self) -> None:
+        """Called once when the service stops (flush results, release files); the bus is still open."""
+
     @property
     def log(self):
         import logging

@@ -89,6 +89,7 @@ def main(
 
         bus.spin(should_stop, args.max_seconds)
         node.publish_diagnostics()
+        node.close()
         log.info("%s stopped after %.1f s, counters %s", service, time.monotonic() - started, dict(bus.counters))
     finally:
         bus.close()

@@ -19,6 +19,7 @@ try:
 except ImportError:  # the world helper's palette is optional; grey shades keep classes apart
     PALETTE_RGB = np.linspace(60, 220, len(CLASSES))[:, None].repeat(3, axis=1).astype(np.float32)
 
+SKY_HAZE = np.float32([200, 215, 235])  # horizon colour, and what distance fades towards
 SUN = np.float32([0.35, 0.25, 0.9]) / np.linalg.norm([0.35, 0.25, 0.9]).astype(np.float32)
 # Texture strength per class: fine grain and coarse blotches (vegetation busy, walls calm).
 GRAIN = {"grass": 0.35, "vegetation": 0.45, "mud": 0.3, "trail": 0.25, "rock": 0.3, "tree_trunk": 0.3}
@@ -36,9 +37,16 @@ def base_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
     return t
 
 
-def _hash01(cells: np.ndarray) -> np.ndarray:
-    """Deterministic value in [0, 1) per integer lattice cell (N, 3) int32: texture fixed to the world."""
-    h = cells[:, 0] * np.int32(-1640531535) ^ cells[:, 1] * np.int32(805459861) ^ cells[:, 2] * np.int32(1274126177)
+def rotate(v: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """v @ r.T for (N, 3) float32 rows, element-wise: a 3 × 3 BLAS product is slower than this when
+    OpenBLAS threads compete for the cores."""
+    r = r.astype(v.dtype)
+    return v[:, 0:1] * r[:, 0] + v[:, 1:2] * r[:, 1] + v[:, 2:3] * r[:, 2]
+
+
+def _hash01(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Deterministic value in [0, 1) per integer lattice cell (int32 arrays): texture fixed to the world."""
+    h = i * np.int32(-1640531535) ^ j * np.int32(805459861) ^ k * np.int32(1274126177)
     h ^= h >> 13
     h *= np.int32(-2048144789)
     h ^= h >> 16
@@ -76,7 +84,7 @@ class Lidar:
     def cast(self, world: World, world_T_base: np.ndarray):
         """Noise-free ranges and faces of every ray, with the lidar's world pose."""
         world_T_lidar = world_T_base @ self.mount.matrix()
-        dirs_world = self.dirs @ world_T_lidar[:3, :3].T.astype(np.float32)
+        dirs_world = rotate(self.dirs, world_T_lidar[:3, :3])
         ranges, faces = world.cast(world_T_lidar[:3, 3], dirs_world, self.settings.max_range)
         return ranges, faces, world_T_lidar, dirs_world
 
@@ -108,6 +116,7 @@ class Camera:
         u, v = np.meshgrid(np.arange(s.width), np.arange(s.height))
         rays = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones(u.shape)], axis=-1).reshape(-1, 3)
         self.dirs = (rays / np.linalg.norm(rays, axis=1, keepdims=True)).astype(np.float32)
+        self.dirs_z = np.ascontiguousarray(self.dirs[:, 2])  # depth = range × this
         # optical axes in base_link: x right = -y, y down = -z, z forward = +x; then pitched down.
         optical = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
         base_T_optical = np.eye(4)
@@ -115,6 +124,7 @@ class Camera:
         base_T_optical[:3, 3] = s.mount_xyz
         self.base_T_optical = base_T_optical
         self.mount = Pose.from_matrix(base_T_optical)
+        self._noise: _NoiseBank | None = None
 
     def world_T_optical(self, world_T_base: np.ndarray) -> np.ndarray:
         return world_T_base @ self.base_T_optical
@@ -135,46 +145,76 @@ class Camera:
         return t[:3, 3], dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
 
     def render(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> CameraFrame:
+        """Per-channel 1-D arrays throughout: numpy is several times slower on (N, 3) rows."""
         s = self.settings
         t = self.world_T_optical(world_T_base)
-        dirs = self.dirs @ t[:3, :3].T.astype(np.float32)
+        dirs = rotate(self.dirs, t[:3, :3])
         ranges, faces = world.cast(t[:3, 3], dirs, s.render_range)
         hit = faces >= 0
-        labels = np.where(hit, world.face_class[np.maximum(faces, 0)], 0).astype(np.uint8)
-        rgb = self._shade(world, t[:3, 3], dirs, ranges, faces, hit, labels, rng)
-        depth = self._depth(ranges, hit, rng)
+        faces = np.maximum(faces, 0)
+        ranges = np.where(hit, ranges, np.float32(0))
+        labels = np.where(hit, world.face_class[faces], np.uint8(0))
+        noise = self._noise_bank(rng)
+        rgb = self._shade(world, t[:3, 3], dirs, ranges, faces, hit, labels, noise)
+        depth = self._depth(ranges, hit, noise)
         shape = (s.height, s.width)
         return CameraFrame(rgb.reshape(*shape, 3), depth.reshape(shape), labels.reshape(shape))
 
-    def _depth(self, ranges: np.ndarray, hit: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        s = self.settings
-        z = np.where(hit, ranges * self.dirs[:, 2], np.float32(0))
-        if rng is not None:
-            z = z * (1 + rng.standard_normal(len(z), dtype=np.float32) * np.float32(s.depth_noise_rel))
-            z[rng.random(len(z), dtype=np.float32) < s.dropout] = 0
-        z[(z < s.depth_min) | (z > s.depth_max)] = 0
-        return z.astype(np.float32)
+    def _noise_bank(self, rng: np.random.Generator | None) -> _NoiseBank | None:
+        if rng is None:
+            return None
+        if self._noise is None or self._noise.rng is not rng:
+            self._noise = _NoiseBank(3 * len(self.dirs), rng)
+        return self._noise
 
-    def _shade(self, world, origin, dirs, ranges, faces, hit, labels, rng) -> np.ndarray:
-        """Class colour × world-fixed texture × Lambert (two-sided faces); sky gradient where nothing is hit."""
-        sky_t = np.clip(dirs[:, 2] * 2 + 0.3, 0, 1)[:, None]
-        rgb = (1 - sky_t) * np.float32([200, 215, 235]) + sky_t * PALETTE_RGB[0]
-        idx = np.nonzero(hit)[0]
-        if len(idx):
-            d = dirs[idx]
-            p = (origin - world._offset).astype(np.float32) + d * ranges[idx, None]
-            normals = world.face_normals[faces[idx]]
-            facing = np.where(np.einsum("ij,ij->i", normals, d) > 0, np.float32(-1), np.float32(1))
-            lambert = 0.4 + 0.6 * np.maximum(0, (normals @ SUN) * facing)
-            cls = labels[idx]
-            grain = _hash01(np.floor(p * 12).astype(np.int32)) - 0.5
-            blotch = _hash01(np.floor(p * 1.5).astype(np.int32) + 7919) - 0.5
-            tone = 1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * blotch
-            tint = 1 + 0.12 * (_hash01(np.floor(p * 0.5).astype(np.int32) + 31) - 0.5)
-            colour = PALETTE_RGB[cls] * (tone * lambert)[:, None]
-            colour[:, 1] *= tint
-            fog = np.exp(-ranges[idx] / np.float32(150.0))[:, None]
-            rgb[idx] = fog * colour + (1 - fog) * rgb[idx]
-        if rng is not None and self.settings.rgb_noise > 0:
-            rgb += rng.standard_normal(rgb.shape, dtype=np.float32) * np.float32(self.settings.rgb_noise)
-        return np.clip(rgb, 0, 255).astype(np.uint8)
+    def _depth(self, ranges: np.ndarray, hit: np.ndarray, noise: _NoiseBank | None) -> np.ndarray:
+        s = self.settings
+        z = ranges * self.dirs_z
+        if noise is not None:
+            z *= 1 + noise.normal(len(z)) * np.float32(s.depth_noise_rel)
+            z[noise.uniform(len(z)) < s.dropout] = 0
+        z[~hit | (z < s.depth_min) | (z > s.depth_max)] = 0
+        return z
+
+    def _shade(self, world, origin, dirs, ranges, faces, hit, cls, noise) -> np.ndarray:
+        """Class colour × world-fixed texture × Lambert (two-sided faces), a little haze; sky elsewhere."""
+        local = (origin - world._offset).astype(np.float32)
+        d = [np.ascontiguousarray(dirs[:, k]) for k in range(3)]
+        p = [local[k] + d[k] * ranges for k in range(3)]
+        n = [world.face_normals_soa[k][faces] for k in range(3)]
+        cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
+        towards_camera = (n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) < 0
+        lambert = 0.4 + 0.6 * np.maximum(0, np.where(towards_camera, cos_sun, -cos_sun))
+        grain = _hash01(*(np.floor(c * 12).astype(np.int32) for c in p)) - 0.5
+        blotch = _hash01(*(np.floor(c * 1.5).astype(np.int32) + 7919 for c in p)) - 0.5
+        tint = 1 + 0.12 * (_hash01(*(np.floor(c * 0.5).astype(np.int32) + 31 for c in p)) - 0.5)
+        tone = (1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * blotch) * lambert
+        clear = np.exp(ranges * np.float32(-1 / 150.0))
+        sky_t = np.clip(d[2] * 2 + 0.3, 0, 1)
+        out = np.empty((len(ranges), 3), np.uint8)
+        for k in range(3):
+            sky = SKY_HAZE[k] + sky_t * (PALETTE_RGB[0, k] - SKY_HAZE[k])
+            colour = PALETTE_RGB[cls, k] * tone * (tint if k == 1 else 1)
+            channel = np.where(hit, sky + clear * (colour - sky), sky)
+            if noise is not None and self.settings.rgb_noise > 0:
+                channel += noise.normal(len(channel)) * np.float32(self.settings.rgb_noise)
+            out[:, k] = np.clip(channel, 0, 255)
+        return out
+
+
+class _NoiseBank:
+    """Pre-drawn noise read at a random offset per frame: per-pixel noise at the cost of one slice.
+    Drawn from (and advancing) the sensor's own Generator, so a seed still fixes every frame."""
+
+    def __init__(self, size: int, rng: np.random.Generator):
+        self.rng = rng
+        self._normal = rng.standard_normal(4 * size, dtype=np.float32)
+        self._uniform = rng.random(2 * size, dtype=np.float32)
+
+    def normal(self, n: int) -> np.ndarray:
+        start = int(self.rng.integers(0, len(self._normal) - n + 1))
+        return self._normal[start : start + n]
+
+    def uniform(self, n: int) -> np.ndarray:
+        start = int(self.rng.integers(0, len(self._uniform) - n + 1))
+        return self._uniform[start : start + n]

@@ -66,6 +66,15 @@ def _obstacle_ahead(world, start, delta, dist, z_end, s: VehicleSettings) -> np.
     return collided
 
 
+def ground_at_spawn(world: World, x: float, y: float) -> float:
+    """The lowest surface at (x, y), seen from below the world: under roofs and ceilings, not on them."""
+    below = world.bounds[0, 2] - 1.0
+    ranges, _ = world.cast(np.array([x, y, below]), np.float32([[0.0, 0.0, 1.0]]))
+    if not np.isfinite(ranges[0]):
+        raise ValueError(f"{world.name}: no ground under ({x:.2f}, {y:.2f})")
+    return float(below + ranges[0])
+
+
 @dataclass
 class VehicleState:
     x: float
@@ -83,21 +92,13 @@ class Vehicle:
     def __init__(self, world: World, settings: VehicleSettings, x: float, y: float, yaw: float):
         self.world = world
         self.settings = settings
-        z, cls = world.surface_below([[x, y]], 1e4)
-        if not np.isfinite(z[0]):
-            raise ValueError(f"{world.name}: no ground under the spawn ({x:.2f}, {y:.2f})")
-        self.state = VehicleState(x, y, float(z[0]), yaw, cls=int(cls[0]))
-        self._settle()
+        z = ground_at_spawn(world, x, y)
+        _, cls = world.surface_below([[x, y]], z + 0.05)
+        self.state = VehicleState(x, y, z, yaw, cls=int(cls[0]))
         self.collisions = 0
         self.stuck_events = 0
         self.stuck_left = 0.0
         self.blocked = False
-
-    def _settle(self) -> None:
-        """Spawn on the lowest surface under any roof: probe down from just above the first hit."""
-        st = self.state
-        z, cls = self.world.surface_below([[st.x, st.y]], st.z + 1.0)
-        st.z, st.cls = float(z[0]), int(cls[0])
 
     @property
     def stuck(self) -> bool:

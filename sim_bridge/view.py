@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from schemas.classes import CLASSES
+from schemas.classes import CLASS_ID, CLASSES
 from sim_bridge.palette import PALETTE, palette_array
 from sim_bridge.world import World
 from sim_bridge.worlds.topdown import Raster, top_down
@@ -25,6 +25,45 @@ def hillshade(z: np.ndarray, resolution: float) -> np.ndarray:
     return 0.55 + 0.45 * np.clip(normals @ _LIGHT, 0, 1)
 
 
+def _elevation_tint(z: np.ndarray) -> np.ndarray:
+    """Higher ground drawn lighter, 0.85-1.15, so plateaus and ramps show."""
+    if not np.isfinite(z).any():
+        return np.ones_like(z)
+    lo, hi = np.nanpercentile(z, [2, 98])
+    return np.where(np.isfinite(z), 0.85 + 0.3 * np.clip((z - lo) / max(hi - lo, 1e-6), 0, 1), 1.0)
+
+
+def floor_plan(world: World, raster: Raster, band: tuple[float, float] = (0.15, 2.0)) -> np.ndarray:
+    """Class raster as a robot would map it: structure above ``band`` over the local floor (roofs,
+    lintels, ceilings; not tree crowns) is looked through, and steep faces standing within the band
+    (walls, doors, trunks, rock sides) are drawn in, so doorways show as gaps and closed doors show."""
+    import cv2
+    from scipy import ndimage
+
+    window = max(3, int(np.ceil(1.0 / raster.resolution)) | 1)
+    floor = ndimage.minimum_filter(np.nan_to_num(raster.z, nan=np.inf), size=window)
+    floor = np.where(np.isfinite(floor), floor, np.nan_to_num(raster.z, nan=0.0))
+    above = (raster.z > floor + band[1]) & (raster.cls != CLASS_ID["vegetation"])
+    plan = raster.cls.copy()
+    if above.any():
+        i, j = np.nonzero(above)
+        xy = np.column_stack([raster.xs[i], raster.ys[j]])
+        z, cls = world.surface_below(xy, floor[i, j] + band[1])
+        plan[i, j] = np.where(np.isfinite(z), cls, plan[i, j])
+    plan = plan.T.copy()  # rows = y, cols = x, for OpenCV
+    tri = world.mesh.triangles
+    ix = np.clip(np.round((tri[..., 0].mean(1) - raster.xs[0]) / raster.resolution).astype(int), 0, len(raster.xs) - 1)
+    iy = np.clip(np.round((tri[..., 1].mean(1) - raster.ys[0]) / raster.resolution).astype(int), 0, len(raster.ys) - 1)
+    local = floor[ix, iy]
+    steep = np.abs(world.mesh.face_normals[:, 2]) < 0.5
+    standing = steep & (tri[..., 2].min(1) < local + band[1]) & (tri[..., 2].max(1) > local + band[0])
+    pixels = np.round(np.stack([(tri[..., 0] - raster.xs[0]) / raster.resolution, (tri[..., 1] - raster.ys[0]) / raster.resolution], -1)).astype(np.int32)
+    for cls in sorted(np.unique(world.face_class[standing]), key=lambda c: CLASSES[c] == "door"):
+        chosen = standing & (world.face_class == cls)
+        cv2.polylines(plan, list(pixels[chosen]), True, int(cls), thickness=1)
+    return plan.T
+
+
 def save_topdown(world: World, path: Path, raster: Raster | None = None) -> Raster:
     import matplotlib
 
@@ -33,7 +72,9 @@ def save_topdown(world: World, path: Path, raster: Raster | None = None) -> Rast
     from matplotlib.patches import Patch, Rectangle
 
     raster = raster or top_down(world)
-    rgb = palette_array()[raster.cls].astype(float) / 255 * hillshade(raster.z, raster.resolution)[..., None]
+    shade = hillshade(raster.z, raster.resolution) * _elevation_tint(raster.z)
+    plan = floor_plan(world, raster)
+    rgb = np.clip(palette_array()[plan].astype(float) / 255 * shade[..., None], 0, 1)
     extent = [raster.xs[0], raster.xs[-1], raster.ys[0], raster.ys[-1]]
     fig, ax = plt.subplots(figsize=(9, 8), dpi=110)
     ax.imshow(np.transpose(rgb, (1, 0, 2)), origin="lower", extent=extent, interpolation="nearest")
@@ -43,7 +84,7 @@ def save_topdown(world: World, path: Path, raster: Raster | None = None) -> Rast
     region = world.meta.get("region")
     if region:
         ax.add_patch(Rectangle(region[:2], region[2] - region[0], region[3] - region[1], fill=False, ls="--", ec="k"))
-    present = [CLASSES[i] for i in np.unique(raster.cls)]
+    present = [CLASSES[i] for i in np.unique(plan)]
     ax.legend(handles=[Patch(color=np.array(PALETTE[c]) / 255, label=c) for c in present], loc="upper left", bbox_to_anchor=(1.01, 1))
     ax.set_title(f"{world.name} (seed {world.seed}): classes seen from above, spawn in magenta")
     ax.set_xlabel("x [m]")
@@ -98,13 +139,14 @@ def camera_frames(world: World, width: int = 320, height: int = 240):
 
 def save_camera(world: World, out: Path, stem: str) -> list[Path]:
     rgb, depth, labels = camera_frames(world)
+    from matplotlib import colormaps
+
     finite = depth[depth > 0]
-    scale = float(finite.max()) if len(finite) else 1.0
-    depth_img = (np.clip(depth / scale, 0, 1) * 255).astype(np.uint8)
-    depth_img[depth == 0] = 0
+    scale = float(np.percentile(finite, 95)) if len(finite) else 1.0
+    depth_rgb = (colormaps["turbo_r"](np.clip(depth / scale, 0, 1))[..., :3] * 255).astype(np.uint8)
+    depth_rgb[depth == 0] = 0
     paths = [out / f"{stem}_rgb.png", out / f"{stem}_depth.png", out / f"{stem}_labels.png", out / f"{stem}_camera.png"]
     label_rgb = palette_array()[labels]
-    depth_rgb = np.repeat(depth_img[..., None], 3, axis=2)
     Image.fromarray(rgb).save(paths[0])
     Image.fromarray((depth * 1000).clip(0, 65535).astype(np.uint16)).save(paths[1])  # millimetres
     Image.fromarray(labels.astype(np.uint8)).save(paths[2])  # class ids

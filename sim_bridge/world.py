@@ -46,6 +46,11 @@ class World:
         """(F, 3) float32 unit normals, for shading."""
         return np.asarray(self.mesh.face_normals, dtype=np.float32)
 
+    @cached_property
+    def face_normals_soa(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The same, one contiguous array per axis (fast gathers)."""
+        return tuple(np.ascontiguousarray(self.face_normals[:, k]) for k in range(3))
+
     def cast(self, origins: np.ndarray, unit_dirs: np.ndarray, max_range: float | np.ndarray = np.inf):
         """Fast path: (range float32, face int32) of unit rays; misses are (inf, -1). No copies of the inputs
         beyond what Embree needs (float32, C order)."""

@@ -39,6 +39,7 @@ class Plan:
     cost: float  # metres, including the return cost when one is configured
     solve_ms: float
     warm: bool = False
+    cpu_ms: float = 0.0
 
 
 @dataclass
@@ -130,6 +131,7 @@ class Planner:
             cost=float(metres[path[:-1], path[1:]].sum()),
             solve_ms=route.solve_ms,
             warm=route.warm,
+            cpu_ms=route.cpu_ms,
         )
 
     def _return_costs(self, waypoints: list[Waypoint]) -> np.ndarray:

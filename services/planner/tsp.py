@@ -32,6 +32,7 @@ _MULTI_ROUTE_OPERATORS = (
     "use_global_cheapest_insertion_visit_types_lns", "use_local_cheapest_insertion_visit_types_lns",
 )
 _BOOL_TRUE, _BOOL_FALSE = 3, 2  # operations_research.OptionalBoolean
+_READ_OUT_MS = 2.0  # kept from the search budget for reading the route back
 
 
 class SolverSettings(BaseModel):
@@ -53,8 +54,9 @@ class SolverSettings(BaseModel):
 class Route:
     order: np.ndarray  # node indices 1..n in visiting order
     cost: int  # integer cost including the final arc back to node 0
-    solve_ms: float
+    solve_ms: float  # wall clock, what the time limit bounds
     warm: bool  # the search started from the given order
+    cpu_ms: float = 0.0  # this process's CPU time over the solve (below solve_ms when the CPU is shared)
 
 
 def route_cost(cost: np.ndarray, order) -> int:
@@ -107,20 +109,22 @@ def _trivial(cost: np.ndarray) -> list[int] | None:
 
 def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Route:
     """Best route 0 -> all nodes -> 0 found within the budget; ``initial`` (a permutation of 1..n) warm-starts it."""
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     cost = np.asarray(cost, dtype=np.int64)
     n = len(cost) - 1
     if initial is not None and sorted(initial) != list(range(1, n + 1)):
         raise ValueError(f"initial order is not a permutation of 1..{n}")
     trivial = _trivial(cost)
     if trivial is not None:
-        return Route(np.array(trivial, dtype=np.int64), route_cost(cost, trivial), _ms(start), False)
+        return Route(np.array(trivial, dtype=np.int64), route_cost(cost, trivial), _ms(start), False, _cpu_ms(cpu_start))
 
     manager = pywrapcp.RoutingIndexManager(n + 1, 1, 0)
     routing = pywrapcp.RoutingModel(manager)
     routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost.tolist()))
-    params = search_parameters(settings, settings.time_limit_ms - _ms(start))
+    params = search_parameters(settings, settings.time_limit_ms)
     routing.CloseModelWithParameters(params)
+    if settings.solution_limit is None:  # what is left of the budget once the model is built
+        params.time_limit.FromMilliseconds(max(1, int(settings.time_limit_ms - _ms(start) - _READ_OUT_MS)))
 
     assignment, warm = None, False
     if initial is not None:
@@ -132,7 +136,7 @@ def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Rout
     if assignment is None:
         raise RuntimeError(f"OR-Tools found no route (status {routing.status()})")
     order = _read_order(routing, manager, assignment)
-    return Route(order, route_cost(cost, order), _ms(start), warm)
+    return Route(order, route_cost(cost, order), _ms(start), warm, _cpu_ms(cpu_start))
 
 
 def _read_order(routing, manager, assignment) -> np.ndarray:
@@ -146,3 +150,7 @@ def _read_order(routing, manager, assignment) -> np.ndarray:
 
 def _ms(start: float) -> float:
     return (time.perf_counter() - start) * 1e3
+
+
+def _cpu_ms(start: float) -> float:
+    return (time.process_time() - start) * 1e3

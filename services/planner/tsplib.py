@@ -39,6 +39,8 @@ def parse_instance(text: str, source: str = "<text>") -> Instance:
             continue
         if line.upper().startswith("NODE_COORD_SECTION"):
             break
+        if line.upper().endswith("_SECTION"):
+            raise TsplibError(f"{source}: unsupported {line.split()[0]} (only NODE_COORD_SECTION instances)")
         if line.upper() == "EOF" or ":" not in line:
             raise TsplibError(f"{source}: expected 'KEY : VALUE' or NODE_COORD_SECTION, got {line!r}")
         key, value = _split_header(line)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from schemas import CameraInfo
@@ -54,20 +55,29 @@ def probability(U: np.ndarray, total: float | None = None) -> np.ndarray:
     return U / total if total > 0 else np.zeros(U.shape)
 
 
-def sample_indices(U: np.ndarray, m: int, rng: np.random.Generator, replace: bool) -> np.ndarray:
-    """m flat indices drawn from P = U / sum U: one cumulative sum (O(n)) and m binary searches.
+def row_sums(U: np.ndarray) -> np.ndarray:
+    """Sum of U over each row, float64: the first level of the sampler, and sum U with one more add."""
+    return cv2.reduce(U, 1, cv2.REDUCE_SUM, dtype=cv2.CV_64F).ravel()
+
+
+def sample_indices(U: np.ndarray, m: int, rng: np.random.Generator, replace: bool, rows=None) -> np.ndarray:
+    """m flat indices drawn from P = U / sum U, in O(n + m (log H + W)).
+
+    Two levels of cumulative sum + binary search, which is exactly P: a row with probability
+    rows[r] / sum U, then a column with probability U[r, c] / rows[r]. Only the row sums touch every
+    pixel (one vectorised pass); the flat cumulative sum over all n pixels that a one-level search
+    needs is a sequential pass that cost more than the rest of the sampling here.
 
     Without replacement it is successive sampling: each pixel is the first draw of an i.i.d. stream
     from P that is not already chosen, i.e. a draw from P renormalised over the pixels not yet taken.
     Fewer than m come back only when fewer than m pixels have U > 0.
     """
-    flat = U.ravel()
-    cdf = np.cumsum(flat, dtype=np.float64)
-    total = cdf[-1] if len(cdf) else 0.0
+    rows = row_sums(U) if rows is None else rows
+    row_cdf = np.cumsum(rows)
+    total = row_cdf[-1] if len(row_cdf) else 0.0
     if not total > 0:
         return np.zeros(0, np.int64)
-    # side="right": a draw never lands on a pixel with U = 0 (a flat step of the cdf).
-    draw = lambda k: np.searchsorted(cdf, rng.random(k) * total, side="right")  # noqa: E731
+    draw = lambda k: _draw(U, rows, row_cdf, rng.random(k) * total)  # noqa: E731
     if replace:
         return draw(m)
     chosen: dict[int, None] = {}
@@ -76,7 +86,19 @@ def sample_indices(U: np.ndarray, m: int, rng: np.random.Generator, replace: boo
             chosen.setdefault(i, None)
             if len(chosen) == m:
                 return np.fromiter(chosen, np.int64)
-    return _sample_exactly(flat, list(chosen), m, rng)
+    return _sample_exactly(U.ravel(), list(chosen), m, rng)
+
+
+def _draw(U: np.ndarray, rows: np.ndarray, row_cdf: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    # side="right" never lands on a zero-weight row or pixel (a flat step of the cdf).
+    r = np.minimum(np.searchsorted(row_cdf, targets, side="right"), len(rows) - 1)
+    out = np.empty(len(targets), np.int64)
+    for k, (row, target) in enumerate(zip(r.tolist(), targets.tolist(), strict=True)):
+        cdf = np.cumsum(U[row], dtype=np.float64)
+        # Where the target falls inside its row; clipped below the row's own total against round-off.
+        offset = min(max(target - (row_cdf[row] - rows[row]), 0.0), np.nextafter(cdf[-1], 0.0))
+        out[k] = row * U.shape[1] + int(np.searchsorted(cdf, offset, side="right"))
+    return out
 
 
 def _sample_exactly(flat: np.ndarray, chosen: list[int], m: int, rng: np.random.Generator) -> np.ndarray:
@@ -131,8 +153,9 @@ class Sampler:
         check_frame(labels, depth, camera)
         present = present_ids(labels)
         U = self.utility_map(labels, depth, classes, camera, present)
-        total = float(U.sum(dtype=np.float64))
-        flat = sample_indices(U, self.config.m, self.rng, self.config.replace) if total > 0 else np.zeros(0, int)
+        rows = row_sums(U)
+        total = float(rows.sum())
+        flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
         selection = Selection(
             pixels=np.column_stack([u, v]).astype(np.int32),

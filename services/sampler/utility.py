@@ -22,6 +22,7 @@ import numpy as np
 from services.sampler.config import ClassRole, SamplerConfig
 
 LABEL_IDS = 256
+MIN_EXP_ARG = -87.0
 
 
 @dataclass(frozen=True)
@@ -83,10 +84,10 @@ def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:
 
 
 def class_mask(labels: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:
-    """uint8 image that is 0 on the class and 255 elsewhere: the input a distance transform wants."""
+    """uint8 image that is 0 on the class and nonzero elsewhere: the input a distance transform wants."""
     if len(ids) == 1:
-        return cv2.compare(labels, float(ids[0]), cv2.CMP_NE)
-    lut = np.full(LABEL_IDS, 255, np.uint8)
+        return (labels != ids[0]).view(np.uint8)
+    lut = np.full(LABEL_IDS, 1, np.uint8)
     lut[list(ids)] = 0
     return cv2.LUT(labels, lut)
 
@@ -128,18 +129,23 @@ def utility(
     for ids, c_b in table.obstacles:
         if present[list(ids)].any():
             d = distance_to(class_mask(labels, ids))
-            u -= cv2.divide(c_b, cv2.multiply(d, d))
+            d *= d
+            with np.errstate(divide="ignore", invalid="ignore"):  # D = 0 only on the class itself: masked below
+                u -= np.divide(np.float32(c_b), d, out=d)
 
     # + e^(1 - c_c D_l), nothing when no object of interest is in view.
     interest_ids = tuple(np.flatnonzero(table.interest & present).tolist())
     if interest_ids:
-        d = distance_to(class_mask(labels, interest_ids))
-        u += cv2.exp(1.0 - config.c_c * d)
+        arg = distance_to(class_mask(labels, interest_ids))
+        arg *= np.float32(-config.c_c)
+        arg += np.float32(1.0)
+        # Below -87 e^x is under float32's smallest normal: 0 to float precision, and denormals are slow.
+        u += cv2.exp(np.maximum(arg, np.float32(MIN_EXP_ARG), out=arg))
 
     # + c_d z_i, then the rectification, on traversable pixels with valid depth only.
     u = cv2.scaleAdd(cv2.copyTo(depth, valid), config.c_d, u)
-    u = cv2.max(u, 0.0)
-    u = cv2.copyTo(u, cv2.bitwise_and(valid, traversable * np.uint8(255)))
+    np.maximum(u, np.float32(0.0), out=u)
+    u = cv2.copyTo(u, cv2.bitwise_and(valid, traversable))
 
     # Non-traversable classes with a fixed utility (baseline, interest), where depth is valid.
     if (present & (table.base > 0)).any():

@@ -32,8 +32,9 @@ class MeshBuilder:
         self._classes.append(labels)
         self._count += len(vertices)
 
-    def grid(self, xs, ys, z_of, class_of, keep=None) -> None:
-        """Heightfield over the grid lines xs × ys; class_of/keep take cell-centre arrays."""
+    def grid(self, xs, ys, z_of, class_of, keep=None, down: bool = False) -> None:
+        """Heightfield over the grid lines xs × ys; class_of/keep take cell-centre arrays.
+        ``down`` winds the faces to look down (a ceiling)."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
         gx, gy = np.meshgrid(xs, ys, indexing="ij")
         vertices = np.column_stack([gx.ravel(), gy.ravel(), np.broadcast_to(z_of(gx, gy), gx.shape).ravel()])
@@ -44,6 +45,8 @@ class MeshBuilder:
         v00, v10, v01, v11 = i * ny + j, (i + 1) * ny + j, i * ny + j + 1, (i + 1) * ny + j + 1
         faces = np.concatenate([np.column_stack([v00, v10, v11]), np.column_stack([v00, v11, v01])])
         labels = np.asarray(class_of(cx, cy), dtype=np.uint8)[i, j]
+        if down:
+            faces = faces[:, ::-1]
         self.add(vertices, faces, np.concatenate([labels, labels]))
 
     def prism(self, footprint, z0: float, z1: float, cls: str, top: bool = True, bottom: bool = False) -> None:
@@ -74,9 +77,34 @@ class MeshBuilder:
         normal = np.array([-along[1], along[0]]) / length * thickness / 2
         self.prism([p0 - normal, p1 - normal, p1 + normal, p0 + normal], z0, z1, cls)
 
+    def wall_with_openings(self, p0, p1, thickness: float, z0: float, z1: float, openings=(), lintel: float | None = None) -> None:
+        """A wall along p0-p1 with gaps at (start, end) distances along it; a lintel above each gap
+        from ``lintel`` to z1 when given."""
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        length = float(np.linalg.norm(p1 - p0))
+        unit = (p1 - p0) / length
+        cuts = [0.0]
+        for start, end in sorted(openings):
+            cuts += [start, end]
+            if lintel is not None and lintel < z1:
+                self.wall(p0 + unit * start, p0 + unit * end, thickness, lintel, z1)
+        cuts.append(length)
+        for a, b in zip(cuts[0::2], cuts[1::2]):
+            if b - a > 1e-6:
+                self.wall(p0 + unit * a, p0 + unit * b, thickness, z0, z1)
+
     def cylinder(self, x: float, y: float, radius: float, z0: float, z1: float, cls: str, sides: int = 8) -> None:
         angles = np.arange(sides) * 2 * np.pi / sides
         self.prism(np.column_stack([x + radius * np.cos(angles), y + radius * np.sin(angles)]), z0, z1, cls)
+
+    def tree(self, x: float, y: float, z: float, rng: np.random.Generator, crown_base: float = 2.0, size: float = 1.0) -> None:
+        """Trunk (tree_trunk) up into a lumpy crown (vegetation) whose lowest point is above crown_base."""
+        roughness = 0.15
+        radius = size * rng.uniform(1.2, 2.0)
+        tall = size * rng.uniform(1.0, 1.5)
+        centre = z + crown_base + tall * (1 + roughness) + 0.05
+        self.cylinder(x, y, size * rng.uniform(0.15, 0.25), z - 0.1, centre, "tree_trunk")
+        self.blob((x, y, centre), (radius, radius, tall), "vegetation", rng, roughness)
 
     def blob(self, center, radii, cls: str, rng: np.random.Generator, roughness: float = 0.2, subdivisions: int = 1) -> None:
         """A lumpy ellipsoid (rock, bush, tree crown)."""
@@ -91,8 +119,3 @@ class MeshBuilder:
         mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
         return World(name=name, mesh=mesh, face_class=np.concatenate(self._classes), spawn=tuple(map(float, spawn)), seed=seed, meta=meta)
 
-
-def class_ids(names: np.ndarray) -> np.ndarray:
-    """Vectorised name -> id for label rasters built as string arrays."""
-    lookup = np.vectorize(CLASS_ID.__getitem__, otypes=[np.uint8])
-    return lookup(names)

@@ -1,0 +1,46 @@
+# SGE: `make run` sets up and runs a full mission; `make test` runs the test suite.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+SGE := $(VENV)/bin/sge
+STAMP := $(VENV)/.sge-installed
+COMPOSE ?= docker compose
+
+.DEFAULT_GOAL := help
+.PHONY: help setup run launch test bench bench-exploration lint up down
+
+help: ## list the targets
+	@awk 'BEGIN {FS = ":.*## "} /^[a-z-]+:.*## / {printf "  make %-18s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
+
+setup: $(STAMP) ## create the virtual environment (.venv) and install sge with its test tools
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -e '.[test]'
+	touch $@
+
+run: setup ## set up, then run a full exploration mission (sge run)
+	$(SGE) run
+
+launch: setup ## run the service topology natively until Ctrl-C (sge launch)
+	$(SGE) launch
+
+test: setup ## run the test suite
+	$(PY) -m pytest -q
+
+bench: setup ## codec, simulator, sampler and planner benchmarks (results/bench/)
+	$(SGE) bench codec
+	$(SGE) bench sim
+	$(SGE) bench sampler
+	$(SGE) bench planner
+
+bench-exploration: setup ## the exploration benchmark: the paper's tables in the simulator
+	$(SGE) bench exploration
+
+lint: setup ## ruff check
+	$(VENV)/bin/ruff check .
+
+up: ## build the image and start the core services with docker compose
+	$(COMPOSE) up --build -d
+
+down: ## stop and remove the compose services
+	$(COMPOSE) down

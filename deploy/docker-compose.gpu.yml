@@ -1,0 +1,36 @@
+# The GPU box: segmentation alone, a Zenoh client of the robot's router over TLS (mutual TLS).
+#   SGE_ROBOT_ROUTER=tls/192.168.1.10:7448 docker compose -f deploy/docker-compose.gpu.yml up
+# Certificates are not committed: put ca.pem, cert.pem and key.pem in deploy/tls/ (deploy/README.md).
+name: sge-gpu
+
+services:
+  segmentation:
+    image: sge:latest
+    build: { context: .., dockerfile: deploy/Dockerfile }
+    restart: unless-stopped
+    init: true
+    command: ["python", "-m", "services.segmentation", "--config", "/etc/sge/segmentation.yaml"]
+    labels: { sge.service: segmentation }
+    environment:
+      SGE_SEGMENTATION_ZENOH__MODE: client
+      SGE_SEGMENTATION_ZENOH__CONNECT: '["${SGE_ROBOT_ROUTER:-tls/robot.local:7448}"]'
+      SGE_SEGMENTATION_ZENOH__LISTEN: "[]"
+      SGE_SEGMENTATION_ZENOH__TLS__ROOT_CA_CERTIFICATE: /etc/sge/tls/ca.pem
+      SGE_SEGMENTATION_ZENOH__TLS__CERTIFICATE: /etc/sge/tls/cert.pem
+      SGE_SEGMENTATION_ZENOH__TLS__PRIVATE_KEY: /etc/sge/tls/key.pem
+      SGE_SEGMENTATION_ZENOH__TLS__ENABLE_MTLS: "true"
+    volumes:
+      - ./tls:/etc/sge/tls:ro
+    healthcheck:
+      test: ["CMD", "python", "-m", "sge.health", "segmentation", "--config", "/etc/sge/segmentation.yaml"]
+      interval: 10s
+      timeout: 5s
+      retries: 3
+      start_period: 30s
+    deploy:
+      resources:
+        reservations:
+          devices:
+            - driver: nvidia
+              count: 1
+              capabilities: [gpu]

@@ -1,0 +1,152 @@
+# The SGE topology in containers: one image, one compose service per process, a Zenoh router.
+# Services are Zenoh clients of the router (SGE_<SERVICE>_ZENOH__* below override deploy/config/*.yaml).
+# Commands match `sge launch` (sge/launch_config.py); tests/foundation/test_compose.py fails when they drift.
+#   docker compose up                        core services + router
+#   docker compose --profile sim up          + the simulator
+#   docker compose --profile viz up          + the progress monitor (the viz profile's place holder)
+#   docker compose --profile gpu up --scale segmentation=0   segmentation on the GPU instead
+name: sge
+
+x-sge: &sge
+  image: sge:latest
+  build: { context: ., dockerfile: deploy/Dockerfile }
+  restart: unless-stopped
+  init: true  # configs are in the image: deploy/config -> /etc/sge, deploy/zenoh -> /etc/sge/zenoh
+
+x-behind-router: &behind-router
+  depends_on:
+    router: { condition: service_healthy }
+
+x-health: &health
+  interval: 10s
+  timeout: 5s
+  retries: 3
+  start_period: 15s
+
+services:
+  router:
+    <<: *sge
+    command: ["python", "-m", "sge.router", "--config", "/etc/sge/zenoh/router.json5"]
+    labels: { sge.service: router }
+    ports: ["7447:7447"]
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "router", "--connect", "tcp/127.0.0.1:7447"]
+
+  sim_bridge:
+    <<: [*sge, *behind-router]
+    profiles: [sim]
+    command: ["python", "-m", "sim_bridge", "--config", "/etc/sge/sim_bridge.yaml"]
+    labels: { sge.service: sim_bridge }
+    environment:
+      SGE_SIM_BRIDGE_ZENOH__MODE: client
+      SGE_SIM_BRIDGE_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_SIM_BRIDGE_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "sim_bridge", "--config", "/etc/sge/sim_bridge.yaml"]
+
+  odometry:
+    <<: [*sge, *behind-router]
+    command: ["python", "-m", "services.odometry", "--config", "/etc/sge/odometry.yaml"]
+    labels: { sge.service: odometry }
+    environment:
+      SGE_ODOMETRY_ZENOH__MODE: client
+      SGE_ODOMETRY_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_ODOMETRY_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "odometry", "--config", "/etc/sge/odometry.yaml"]
+
+  segmentation:
+    <<: [*sge, *behind-router]
+    command: ["python", "-m", "services.segmentation", "--config", "/etc/sge/segmentation.yaml"]
+    labels: { sge.service: segmentation }
+    environment:
+      SGE_SEGMENTATION_ZENOH__MODE: client
+      SGE_SEGMENTATION_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_SEGMENTATION_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "segmentation", "--config", "/etc/sge/segmentation.yaml"]
+
+  segmentation-gpu:
+    <<: [*sge, *behind-router]
+    profiles: [gpu]
+    command: ["python", "-m", "services.segmentation", "--config", "/etc/sge/segmentation.yaml"]
+    labels: { sge.service: segmentation }
+    environment:
+      SGE_SEGMENTATION_ZENOH__MODE: client
+      SGE_SEGMENTATION_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_SEGMENTATION_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "segmentation", "--config", "/etc/sge/segmentation.yaml"]
+    deploy:
+      resources:
+        reservations:
+          devices:
+            - driver: nvidia
+              count: 1
+              capabilities: [gpu]
+
+  sampler:
+    <<: [*sge, *behind-router]
+    command: ["python", "-m", "services.sampler", "--config", "/etc/sge/sampler.yaml"]
+    labels: { sge.service: sampler }
+    environment:
+      SGE_SAMPLER_ZENOH__MODE: client
+      SGE_SAMPLER_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_SAMPLER_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "sampler", "--config", "/etc/sge/sampler.yaml"]
+
+  validator:
+    <<: [*sge, *behind-router]
+    command: ["python", "-m", "services.validator", "--config", "/etc/sge/validator.yaml"]
+    labels: { sge.service: validator }
+    environment:
+      SGE_VALIDATOR_ZENOH__MODE: client
+      SGE_VALIDATOR_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_VALIDATOR_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "validator", "--config", "/etc/sge/validator.yaml"]
+
+  planner:
+    <<: [*sge, *behind-router]
+    command: ["python", "-m", "services.planner", "--config", "/etc/sge/planner.yaml"]
+    labels: { sge.service: planner }
+    environment:
+      SGE_PLANNER_ZENOH__MODE: client
+      SGE_PLANNER_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_PLANNER_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "planner", "--config", "/etc/sge/planner.yaml"]
+
+  supervisor:
+    <<: [*sge, *behind-router]
+    command: ["python", "-m", "services.supervisor", "--config", "/etc/sge/supervisor.yaml"]
+    labels: { sge.service: supervisor }
+    environment:
+      SGE_SUPERVISOR_ZENOH__MODE: client
+      SGE_SUPERVISOR_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_SUPERVISOR_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "supervisor", "--config", "/etc/sge/supervisor.yaml"]
+
+  monitor:
+    <<: [*sge, *behind-router]
+    profiles: [viz]
+    command: ["python", "-m", "sge.monitor", "--config", "/etc/sge/monitor.yaml"]
+    labels: { sge.service: monitor }
+    environment:
+      SGE_MONITOR_ZENOH__MODE: client
+      SGE_MONITOR_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_MONITOR_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "monitor", "--config", "/etc/sge/monitor.yaml"]

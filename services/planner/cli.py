@@ -1,0 +1,62 @@
+"""``sge tsp solve FILE.tsp``: solve a TSPLIB EUC_2D instance with the planner's solver core.
+
+The route starts at the file's first node. ``--closed`` (the default) returns to it at full cost,
+as TSPLIB optima are defined; ``--open`` ends anywhere (the planner's zero return cost). The last
+line is stable for scripts: ``length=7542 time_ms=50.3 nodes=52 closed=true``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from services.planner.tsp import FirstSolution, SolverSettings, solve_path
+from services.planner.tsplib import TsplibError, read_instance, tour_length
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="sge tsp", description="TSP tools on the planner's solver core")
+    commands = parser.add_subparsers(dest="command", required=True)
+    solve = commands.add_parser("solve", help="solve a TSPLIB EUC_2D file")
+    solve.add_argument("file", type=Path)
+    shape = solve.add_mutually_exclusive_group()
+    shape.add_argument("--closed", dest="closed", action="store_true", default=True, help="return to the first node (default)")
+    shape.add_argument("--open", dest="closed", action="store_false", help="open path from the first node, no return")
+    solve.add_argument("--time-limit-ms", type=float, default=50.0)
+    solve.add_argument("--solution-limit", type=int, help="deterministic budget instead of the time limit")
+    solve.add_argument("--first-solution", choices=FirstSolution.__args__, default=SolverSettings().first_solution)
+    solve.add_argument("--show-tour", action="store_true", help="print the tour (TSPLIB node numbers) first")
+    return parser.parse_args(argv)
+
+
+def solve_instance(path: Path, closed: bool, settings: SolverSettings) -> tuple[list[int], int, float]:
+    """Tour as TSPLIB node numbers (from 1), its TSPLIB length and the solve time in ms."""
+    distances = read_instance(path).distances()
+    cost = distances.copy()
+    if not closed:
+        cost[:, 0] = 0  # ending anywhere costs nothing
+    route = solve_path(cost, settings)
+    tour = np.concatenate(([0], route.order))
+    return (tour + 1).tolist(), tour_length(distances, tour, closed), route.solve_ms
+
+
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
+    if args.time_limit_ms <= 0 or (args.solution_limit is not None and args.solution_limit < 1):
+        print("sge tsp: --time-limit-ms and --solution-limit must be positive", file=sys.stderr)
+        return 2
+    settings = SolverSettings(
+        time_limit_ms=args.time_limit_ms, solution_limit=args.solution_limit, first_solution=args.first_solution
+    )
+    try:
+        tour, length, ms = solve_instance(args.file, args.closed, settings)
+    except TsplibError as e:
+        print(f"sge tsp: {e}", file=sys.stderr)
+        return 2
+    if args.show_tour:
+        print("tour=" + " ".join(map(str, tour)))
+    print(f"length={length} time_ms={ms:.1f} nodes={len(tour)} closed={str(args.closed).lower()}")
+    return 0

@@ -1,0 +1,168 @@
+"""The planner on the bus: waypoints, odometry, explored region, taboo list and waypoint events in; plans out.
+
+When it re-solves: on every batch that changed the goal list, on every removal (explored, taboo,
+visited, failed, bound lowered), and on odometry only once the robot has moved
+``resolve_distance`` since the last solve (never on every odometry message). Every change is
+written to the state file before the plan goes out, so a restarted planner continues the mission.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from schemas import ExploredUpdate, Header, Odometry, Plan, TabooList, ValidatedWaypoints, WaypointEvent
+from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
+from services.planner.config import PlannerConfig
+from services.planner.core import Planner
+from services.planner.state import load_state, save_state
+from sge.bus import Bus
+from sge.node import Node
+
+
+class PlannerNode(Node):
+    name = "planner"
+
+    def __init__(self, bus: Bus, config: PlannerConfig):
+        super().__init__(bus, config)
+        self.planner = Planner(config)
+        self.solved_at: np.ndarray | None = None  # robot position at the last solve
+        self.seq = 0
+        self.last_plan: Plan | None = None
+        self._restore()
+        bus.subscribe(WAYPOINTS, self.on_waypoints)
+        bus.subscribe(ODOM, self.on_odom)
+        bus.subscribe(EXPLORED, self.on_explored)
+        bus.subscribe(TABOO, self.on_taboo)
+        bus.subscribe(WAYPOINT_EVENTS, self.on_event)
+
+    def on_waypoints(self, msg: ValidatedWaypoints) -> None:
+        if len(msg.points) != len(msg.utility):
+            self.counters["dropped_bad_batch"] += 1
+            self.log.warning("dropped batch at %.3f: %d points, %d utilities", msg.stamp, len(msg.points), len(msg.utility))
+            return
+        self.planner.tick(msg.stamp)
+        with self.timings.stage("add"):
+            result, rejected = self.planner.add_waypoints(msg.points, msg.utility, msg.stamp)
+        self.counters["added"] += len(result.added)
+        self.counters["merged"] += result.merged
+        self.counters["dropped_full"] += len(result.dropped)
+        for reason, count in rejected.items():
+            self.counters[f"rejected_{reason}"] += count
+        if result.added or result.dropped:
+            self._changed()
+
+    def on_odom(self, msg: Odometry) -> None:
+        self.planner.tick(msg.stamp)
+        self.planner.set_robot(msg.pose.position.array())
+        if not len(self.planner.goals):
+            return
+        if self.solved_at is None or np.linalg.norm(self.planner.robot - self.solved_at) >= self.config.resolve_distance:
+            self._changed()
+
+    def on_explored(self, msg: ExploredUpdate) -> None:
+        self.planner.tick(msg.stamp)
+        removed = self.planner.update_explored(msg.voxel_size, msg.voxels, msg.full)
+        self.counters["removed_explored"] += len(removed)
+        self._changed(replan=bool(removed))
+
+    def on_taboo(self, msg: TabooList) -> None:
+        if not len(msg.centres) == len(msg.half_sizes) == len(msg.expires):
+            self.counters["dropped_bad_taboo"] += 1
+            self.log.warning("dropped taboo list at %.3f: inconsistent lengths", msg.stamp)
+            return
+        self.planner.tick(msg.stamp)
+        removed = self.planner.update_taboo(msg.centres, msg.half_sizes, msg.expires)
+        self.counters["removed_taboo"] += len(removed)
+        self._changed(replan=bool(removed))
+
+    def on_event(self, msg: WaypointEvent) -> None:
+        self.planner.tick(msg.stamp)
+        removed = self.planner.remove([msg.waypoint_id])
+        if not removed:
+            self.counters["event_unknown_id"] += 1
+            return
+        self.counters[f"removed_{msg.outcome}"] += 1
+        self._changed()
+
+    def reconfigure(self, config: PlannerConfig) -> None:
+        dropped = self.planner.set_params(config)
+        self.counters["dropped_full"] += len(dropped)
+        if dropped:
+            self._changed()
+
+    def _changed(self, replan: bool = True) -> None:
+        """Re-solve (when asked and possible), persist, then publish."""
+        plan = self._solve() if replan else None
+        self._save()
+        if plan is not None:
+            self._publish(plan)
+
+    def _solve(self) -> Plan | None:
+        if self.planner.robot is None:
+            self.counters["solve_deferred_no_pose"] += 1
+            return None
+        try:
+            with self.timings.stage("solve"):
+                result = self.planner.solve()
+        except RuntimeError as e:
+            self.counters["solve_failed"] += 1
+            self.log.warning("no plan: %s", e)
+            return None
+        self.solved_at = self.planner.robot.copy()
+        self.counters["warm_starts" if result.warm else "cold_starts"] += 1
+        self.seq += 1
+        return Plan(
+            header=Header(stamp=self.planner.now, frame_id="world", seq=self.seq),
+            ids=np.array(result.ids, dtype=np.int64),
+            points=result.points,
+            source_stamps=result.stamps,
+            cost=result.cost,
+            solve_ms=result.solve_ms,
+        )
+
+    def _publish(self, plan: Plan) -> None:
+        self.last_plan = plan
+        self.bus.publish(PLAN, plan)
+
+    def _save(self) -> None:
+        path = self.config.state_path()
+        if path is None:
+            return
+        extra = {"seq": self.seq, "solved_at": None if self.solved_at is None else self.solved_at.tolist()}
+        if self.last_plan is not None:
+            extra["plan_cost"], extra["plan_solve_ms"] = self.last_plan.cost, self.last_plan.solve_ms
+        try:
+            with self.timings.stage("save"):
+                save_state(self.planner, path, extra)
+        except OSError as e:
+            self.counters["state_save_failed"] += 1
+            self.log.warning("could not save state to %s: %s", path, e)
+
+    def _restore(self) -> None:
+        """Continue the saved mission: same goal list, ids, regions and order; republish the last plan."""
+        path = self.config.state_path()
+        if path is None or not path.exists():
+            return
+        try:
+            extra = load_state(self.planner, path)
+        except ValueError as e:
+            self.counters["state_load_failed"] += 1
+            self.log.warning("starting empty: %s", e)
+            return
+        self.counters["state_restored"] += 1
+        self.seq = int(extra.get("seq", 0))
+        self.solved_at = None if extra.get("solved_at") is None else np.array(extra["solved_at"])
+        self.log.info("restored %d waypoints from %s", len(self.planner.goals), path)
+        if self.planner.order:
+            self._publish(self._saved_plan(extra))
+
+    def _saved_plan(self, extra: dict) -> Plan:
+        waypoints = [self.planner.goals.get(i) for i in self.planner.order]
+        return Plan(
+            header=Header(stamp=self.planner.now, frame_id="world", seq=self.seq),
+            ids=np.array(self.planner.order, dtype=np.int64),
+            points=np.array([w.point for w in waypoints]).reshape(-1, 3),
+            source_stamps=np.array([w.stamp for w in waypoints], dtype=float),
+            cost=float(extra.get("plan_cost", 0.0)),
+            solve_ms=float(extra.get("plan_solve_ms", 0.0)),
+        )

@@ -1,0 +1,149 @@
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from schemas import CameraInfo, DepthImage, Header, LabelImage, Odometry, RgbImage, WaypointCandidates
+from schemas.keys import CAMERA_INFO, CANDIDATES, DEPTH, LABELS, ODOM, SAMPLER_DEBUG
+from services.sampler.config import SamplerConfig
+from services.sampler.core import Sampler, SamplerError, Selection
+from services.sampler.panels import figure3
+from services.sampler.projection import pixels_to_world
+from sge.bus import Bus
+from sge.node import Node
+from sge.pose_buffer import PoseBuffer, StalePose
+
+
+@dataclass
+class Pending:
+    """A sampled frame waiting for the pose at its stamp (the pose may arrive after the images)."""
+
+    header: Header
+    selection: Selection
+    camera: CameraInfo
+
+
+class SamplerNode(Node):
+    name = "sampler"
+
+    def __init__(self, bus: Bus, config: SamplerConfig):
+        super().__init__(bus, config)
+        self.sampler = Sampler(config)
+        self.poses = PoseBuffer(config.pose_buffer)
+        self.camera: CameraInfo | None = None
+        self.labels: deque[LabelImage] = deque()
+        self.depths: deque[DepthImage] = deque()
+        self.pending: deque[Pending] = deque()
+        self._warned: set[str] = set()
+        bus.subscribe(CAMERA_INFO, self.on_camera_info)
+        bus.subscribe(ODOM, self.on_odom)
+        bus.subscribe(LABELS, self.on_labels)
+        bus.subscribe(DEPTH, self.on_depth)
+
+    def reconfigure(self, config: SamplerConfig) -> None:
+        self.sampler.reconfigure(config)
+        self.log.info("configuration applied; next frame uses it")
+
+    def on_camera_info(self, msg: CameraInfo) -> None:
+        self.camera = msg
+
+    def on_odom(self, msg: Odometry) -> None:
+        self.poses.add(msg.stamp, msg.pose)
+        self._publish_ready()
+
+    def on_labels(self, msg: LabelImage) -> None:
+        depth = self._take_match(self.depths, msg.stamp)
+        if depth is None:
+            self._keep(self.labels, msg, "labels")
+        else:
+            self._frame(msg, depth)
+
+    def on_depth(self, msg: DepthImage) -> None:
+        labels = self._take_match(self.labels, msg.stamp)
+        if labels is None:
+            self._keep(self.depths, msg, "depth")
+        else:
+            self._frame(labels, msg)
+
+    def _take_match(self, queue: deque, stamp: float):
+        for msg in queue:
+            if abs(msg.stamp - stamp) <= self.config.pair_tolerance_s:
+                queue.remove(msg)
+                return msg
+        return None
+
+    def _keep(self, queue: deque, msg, what: str) -> None:
+        queue.append(msg)
+        while len(queue) > self.config.pair_queue:
+            old = queue.popleft()
+            self.counters[f"dropped_unpaired_{what}"] += 1
+            self.log.warning("dropped %s at %.3f: no matching image arrived", what, old.stamp)
+
+    def _frame(self, labels: LabelImage, depth: DepthImage) -> None:
+        if self.camera is None:
+            self.counters["dropped_no_camera_info"] += 1
+            self.log.warning("dropped frame at %.3f: no camera info yet", labels.stamp)
+            return
+        try:
+            with self.timings.stage("select"):
+                selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera)
+        except SamplerError as e:
+            self.counters[e.counter] += 1
+            self.log.warning("dropped frame at %.3f: %s", labels.stamp, e)
+            return
+        self._note_inputs(selection, labels)
+        header = Header(stamp=labels.stamp, frame_id="world", seq=labels.header.seq)
+        if self.config.debug:
+            with self.timings.stage("debug_panels"):
+                panels = figure3(labels.data, labels.classes, selection.U, selection.pixels)
+            self.bus.publish(SAMPLER_DEBUG, RgbImage(header=header.model_copy(update={"frame_id": "camera"}), data=panels))
+        if selection.empty:
+            self.counters["empty_candidates"] += 1
+            self.log.info("no candidates at %.3f: %s", labels.stamp, selection.reason)
+            self.bus.publish(CANDIDATES, _candidates(header, np.zeros((0, 3)), selection))
+            return
+        self.pending.append(Pending(header, selection, self.camera))
+        self._publish_ready()
+
+    def _publish_ready(self) -> None:
+        """Project and publish frames whose pose is known; drop those whose pose will not come."""
+        newest = self.poses.stamps[-1] if self.poses.stamps else -np.inf
+        for p in list(self.pending):
+            try:
+                pose = self.poses.at(p.header.stamp, self.config.max_pose_age_s)
+            except StalePose as e:
+                if newest >= p.header.stamp:  # poses have moved past the frame: none will fit now
+                    self.pending.remove(p)
+                    self._drop_stale(p, e)
+                continue
+            self.pending.remove(p)
+            s = p.selection
+            with self.timings.stage("project"):
+                points = pixels_to_world(s.pixels, s.depth, p.camera, pose)
+            self.bus.publish(CANDIDATES, _candidates(p.header, points, s))
+        while len(self.pending) > self.config.max_pending_frames:
+            p = self.pending.popleft()
+            self._drop_stale(p, StalePose("newer frames are waiting"))
+
+    def _drop_stale(self, p: Pending, e: StalePose) -> None:
+        self.counters["dropped_stale_pose"] += 1
+        self.log.warning("dropped frame at %.3f: %s", p.header.stamp, e)
+
+    def _note_inputs(self, s: Selection, labels: LabelImage) -> None:
+        if s.unknown_present:
+            self.counters["unknown_class"] += 1
+            self._warn_once(f"classes without a role, given {self.config.unknown_class_role.role}: {s.unknown_present}")
+        if s.ids_beyond_table:
+            self.counters["label_id_beyond_table"] += 1
+            self._warn_once(f"label ids beyond the {len(labels.classes)}-name class table")
+
+    def _warn_once(self, text: str) -> None:
+        if text not in self._warned:
+            self._warned.add(text)
+            self.log.warning(text)
+
+
+def _candidates(header: Header, points: np.ndarray, s: Selection) -> WaypointCandidates:
+    return WaypointCandidates(header=header, points=points, utility=s.utility, pixels=s.pixels, reason=s.reason)

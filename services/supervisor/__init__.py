@@ -1,0 +1,1 @@
+"""Supervisor: the navigation loop (goals, expiry, taboo regions, explored region, relocation, completion)."""

@@ -1,0 +1,43 @@
+from pathlib import Path
+
+from pydantic import Field
+
+from sge.settings import ServiceSettings, service_config
+
+
+class SupervisorConfig(ServiceSettings):
+    model_config = service_config("supervisor")
+
+    # Goals and their time budget (message time).
+    reach_tolerance: float = Field(1.0, gt=0)  # m, tau: a goal this close counts as reached
+    nominal_speed: float = Field(1.0, gt=0)  # m/s, turns path length into an estimated traverse time
+    min_traverse_s: float = Field(8.0, ge=0)  # s, floor of the estimate (turning, accelerating)
+    expiry_factor: float = Field(1.5, gt=0)  # a goal expires past this times its estimate (paper: 150 %)
+
+    # Taboo regions: a cube of ``taboo_volume`` around a failed goal for c * (t_planned - t'_planned)^2.
+    taboo_enabled: bool = True
+    taboo_volume: float = Field(64.0, gt=0)  # m^3 (a 4 m cube)
+    taboo_c: float = Field(1.0, ge=0)  # 1/s
+    # A goal that failed without progress gives t_planned == t'_planned, i.e. zero duration: it still
+    # stands for this long so that the validator sees it and the same waypoint is not resent at once.
+    taboo_min_duration_s: float = Field(30.0, ge=0)
+    taboo_max_duration_s: float | None = Field(None, gt=0)  # optional cap; None = the paper's formula
+
+    # Explored region: voxels holding registered-scan points near the robot.
+    explored_radius: float = Field(3.0, gt=0)  # m
+    voxel_size: float = Field(1.0, gt=0)  # m
+    explored_full_period_s: float = Field(5.0, gt=0)  # s, whole set republished for late joiners
+
+    # Relocation graph and manoeuvre.
+    relocation_enabled: bool = True
+    relocation_distance: float = Field(20.0, gt=0)  # m, goals farther than this are reached via the graph
+    node_spacing: float = Field(2.0, gt=0)  # m, d_thresh
+    connect_radius: float = Field(3.5, gt=0)  # m, d_connect
+
+    # Mission.
+    completion_idle_s: float = Field(20.0, ge=0)  # s with no valid waypoint, after the start, to complete
+    progress_period_s: float = Field(1.0, gt=0)  # s of message time
+
+    # Restart safety: state is written here (atomically) and loaded at start; None = not persisted.
+    state_dir: Path | None = None
+    persist_period_s: float = Field(1.0, ge=0)  # s of message time between writes of slow-changing state

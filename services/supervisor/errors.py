@@ -1,0 +1,19 @@
+"""The supervisor's typed failures; the node maps each ``reason`` to a counter and a log line."""
+
+
+class SupervisorError(Exception):
+    """Base of the supervisor's failures."""
+
+    reason = "error"
+
+
+class InvalidInput(SupervisorError):
+    reason = "invalid_input"
+
+
+class UnknownGoal(SupervisorError):
+    reason = "unknown_goal"
+
+
+class ClockWentBack(SupervisorError):
+    reason = "clock_went_back"

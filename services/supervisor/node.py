@@ -1,0 +1,155 @@
+"""Supervisor node: feeds the core, publishes what it decided, persists the mission state."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+from schemas import MissionProgress, NavStatus, Odometry, Plan, PointCloud
+from schemas.keys import (
+    EXPLORED,
+    NAV_GOAL,
+    NAV_STATUS,
+    ODOM,
+    PLAN,
+    PROGRESS,
+    REGISTERED_SCAN,
+    RELOCATION_GRAPH,
+    TABOO,
+    WAYPOINT_EVENTS,
+)
+from services.supervisor.config import SupervisorConfig
+from services.supervisor.core import Supervisor
+from services.supervisor.errors import ClockWentBack, SupervisorError
+from services.supervisor.persistence import CorruptState, load_state, save_state
+from services.supervisor.snapshot import restore, to_state
+from sge.bus import Bus
+from sge.node import Node
+
+QUIET_AFTER = 3  # log a repeated failure at warning level this many times, then at debug
+
+
+class SupervisorNode(Node):
+    name = "supervisor"
+
+    def __init__(self, bus: Bus, config: SupervisorConfig):
+        super().__init__(bus, config)
+        self.core = self._load()
+        self.resumed = self.core.goal_counter > 0
+        self._last_progress: MissionProgress | None = None
+        self._last_progress_at = float("-inf")
+        self._last_save_at = float("-inf")
+        bus.subscribe(ODOM, lambda m: self._handle("odom", self._on_odom, m))
+        bus.subscribe(REGISTERED_SCAN, lambda m: self._handle("scan", self._on_scan, m))
+        bus.subscribe(PLAN, lambda m: self._handle("plan", self._on_plan, m))
+        bus.subscribe(NAV_STATUS, lambda m: self._handle("nav_status", self._on_nav_status, m))
+        bus.serve(TABOO, lambda: self.core.taboo.message(self.core.now))
+        bus.serve(EXPLORED, lambda: self.core.explored.full_update(self.core.now))
+        bus.serve(RELOCATION_GRAPH, lambda: self.core.graph.message(self.core.now))
+        bus.serve(PROGRESS, lambda: self.core.progress())
+        self._announce()
+
+    def _load(self) -> Supervisor:
+        if self.config.state_dir is None:
+            return Supervisor(self.config, self.counters)
+        try:
+            state = load_state(self.config.state_dir)
+        except CorruptState as e:
+            self.counters["state_corrupt"] += 1
+            self.log.error("starting a new mission, the saved state is unreadable: %s", e)
+            state = None
+        if state is None:
+            return Supervisor(self.config, self.counters)
+        self.counters["state_restored"] += 1
+        core = restore(self.config, state, self.counters)
+        self.log.info("resumed mission: state %s, goal %d, %d taboo regions", core.state, core.goal_counter, len(core.taboo))
+        return core
+
+    def _announce(self) -> None:
+        """Late joiners and a resumed mission: the current taboo list, graph, explored set and goal."""
+        core = self.core
+        self.bus.publish(TABOO, core.taboo.message(core.now))
+        self.bus.publish(RELOCATION_GRAPH, core.graph.message(core.now))
+        self.bus.publish(EXPLORED, core.explored.full_update(core.now))
+        if self.resumed and core.active is not None:
+            self.bus.publish(NAV_GOAL, core.active_goal_message())
+        self._publish_progress(force=True)
+
+    def reconfigure(self, config: SupervisorConfig) -> None:
+        self.core.reconfigure(config)
+        self._flush()
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.core.observe_odom(msg.stamp, msg.pose.position.array())
+
+    def _on_scan(self, msg: PointCloud) -> None:
+        sensor = None if msg.sensor_pose is None else msg.sensor_pose.position.array()
+        self.core.observe_scan(msg.stamp, msg.xyz, sensor)
+
+    def _on_plan(self, msg: Plan) -> None:
+        self.core.observe_plan(msg)
+
+    def _on_nav_status(self, msg: NavStatus) -> None:
+        if msg.goal_id < 0:
+            self.counters["nav_status_without_goal"] += 1
+            return
+        self.core.observe_nav_status(msg)
+
+    def _handle(self, stage: str, handler: Callable, msg) -> None:
+        try:
+            with self.timings.stage(stage):
+                self._run(handler, msg)
+        except SupervisorError as e:
+            self._failed(stage, e)
+        self._flush()
+
+    def _run(self, handler: Callable, msg) -> None:
+        try:
+            handler(msg)
+        except ClockWentBack as e:
+            self.log.warning("the clock went back (%s): starting a new mission", e)
+            self.counters["missions_reset"] += 1
+            self.core = Supervisor(self.config, self.counters)
+            handler(msg)
+
+    def _failed(self, stage: str, error: SupervisorError) -> None:
+        key = f"dropped.{stage}.{error.reason}"
+        self.counters[key] += 1
+        level = logging.WARNING if self.counters[key] <= QUIET_AFTER else logging.DEBUG
+        self.log.log(level, "dropped %s: %s", stage, error)
+
+    def _flush(self) -> None:
+        core = self.core
+        out = core.take()
+        for goal in out.goals:
+            self.bus.publish(NAV_GOAL, goal)
+        for event in out.events:
+            self.bus.publish(WAYPOINT_EVENTS, event)
+        if out.taboo_changed:
+            self.bus.publish(TABOO, core.taboo.message(core.now))
+        for update in out.explored:
+            self.bus.publish(EXPLORED, update)
+        if out.graph_changed:
+            self.bus.publish(RELOCATION_GRAPH, core.graph.message(core.now))
+        self._publish_progress()
+        self._persist(out.persist_now)
+
+    def _publish_progress(self, force: bool = False) -> None:
+        progress = self.core.progress()
+        changed = self._last_progress is None or progress.model_copy(update={"header": self._last_progress.header}) != self._last_progress
+        if force or changed or self.core.now - self._last_progress_at >= self.config.progress_period_s:
+            self.bus.publish(PROGRESS, progress)
+            self._last_progress, self._last_progress_at = progress, self.core.now
+
+    def _persist(self, now: bool) -> None:
+        if self.config.state_dir is None:
+            return
+        if not now and self.core.now - self._last_save_at < self.config.persist_period_s:
+            return
+        try:
+            save_state(self.config.state_dir, to_state(self.core))
+        except OSError as e:
+            self.counters["state_save_failed"] += 1
+            self.log.error("could not save the mission state: %s", e)
+            return
+        self._last_save_at = self.core.now

@@ -1,0 +1,78 @@
+"""The relocation graph of traversed positions and the A* path along it (paper §III-B)."""
+
+from __future__ import annotations
+
+import networkx as nx
+import numpy as np
+
+from schemas import Header, RelocationGraph
+
+
+class TraversedGraph:
+    """Node ``i`` is at ``positions[i]``; edges join nodes within ``connect_radius``, weighted by length."""
+
+    def __init__(self, node_spacing: float, connect_radius: float):
+        self.node_spacing = node_spacing
+        self.connect_radius = connect_radius
+        self.graph = nx.Graph()
+        self.positions = np.zeros((0, 3))
+
+    def update(self, robot: np.ndarray) -> bool:
+        """Add a node where the robot is farther than ``node_spacing`` from every node; True if added."""
+        distances = np.linalg.norm(self.positions - robot, axis=1)
+        if len(distances) and distances.min() <= self.node_spacing:
+            return False
+        new = len(self.positions)
+        self.graph.add_node(new)
+        for other in np.flatnonzero(distances <= self.connect_radius).tolist():
+            self.graph.add_edge(new, other, weight=float(distances[other]))
+        self.positions = np.vstack([self.positions, robot[None, :]])
+        return True
+
+    def nearest(self, point: np.ndarray) -> int:
+        return int(np.argmin(np.linalg.norm(self.positions - point, axis=1)))
+
+    def heuristic(self, a: int, b: int) -> float:
+        return float(np.linalg.norm(self.positions[a] - self.positions[b]))
+
+    def astar(self, start: int, goal: int) -> list[int]:
+        return nx.astar_path(self.graph, start, goal, heuristic=self.heuristic, weight="weight")
+
+    def relocation_path(self, robot: np.ndarray, goal: np.ndarray) -> list[np.ndarray]:
+        """Node positions to drive through before ``goal`` (v_s itself excluded, v_g included).
+
+        Empty when the graph is empty, when v_s == v_g, or when the two are not connected.
+        """
+        if len(self.positions) == 0:
+            return []
+        v_s, v_g = self.nearest(robot), self.nearest(goal)
+        if v_s == v_g:
+            return []
+        try:
+            path = self.astar(v_s, v_g)
+        except nx.NetworkXNoPath:
+            return []
+        return [self.positions[i].copy() for i in path[1:]]
+
+    def message(self, now: float) -> RelocationGraph:
+        edges = np.array(list(self.graph.edges()), dtype=np.int32).reshape(-1, 2)
+        return RelocationGraph(header=Header(stamp=now), nodes=self.positions, edges=edges)
+
+    def to_state(self) -> dict:
+        return {
+            "node_spacing": self.node_spacing,
+            "connect_radius": self.connect_radius,
+            "positions": self.positions.tolist(),
+            "edges": [[a, b, w] for a, b, w in self.graph.edges(data="weight")],
+        }
+
+    @classmethod
+    def from_state(cls, state: dict) -> TraversedGraph:
+        graph = cls(state["node_spacing"], state["connect_radius"])
+        graph.positions = np.asarray(state["positions"], dtype=np.float64).reshape(-1, 3)
+        graph.graph.add_nodes_from(range(len(graph.positions)))
+        graph.graph.add_weighted_edges_from((int(a), int(b), float(w)) for a, b, w in state["edges"])
+        return graph
+
+    def __len__(self) -> int:
+        return len(self.positions)

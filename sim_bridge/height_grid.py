@@ -1,0 +1,183 @@
+"""The local navigation stack's map: a rolling height grid from LiDAR returns and shortest paths on it.
+
+Like FALCO's terrain map it only knows geometry: a cell is an obstacle when its highest return stands
+more than ``obstacle_height`` above the local ground; mud is flat, so it is free; unknown is free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.sparse as sp
+from scipy.ndimage import minimum_filter
+from scipy.sparse.csgraph import dijkstra
+
+from sim_bridge.config import NavSettings
+
+LETHAL_COST = np.inf
+NEAR_COST = 4.0  # extra cost per metre at the vehicle's radius, falling to 0 at the inflation distance
+
+
+@dataclass
+class GridPath:
+    cells: np.ndarray  # (K, 2) window indices from start to target
+    xy: np.ndarray  # (K, 2) world cell centres
+    length: float  # m along the cells
+    target_gap: float  # m from the last cell to the goal (when the goal is off the window)
+
+
+def _neighbour_edges(n: int):
+    """CSR structure of the 8-connected n × n grid and each edge's length in cells."""
+    idx = np.arange(n * n).reshape(n, n)
+    rows, cols, lengths = [], [], []
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            a = idx[max(0, -di) : n - max(0, di), max(0, -dj) : n - max(0, dj)]
+            b = idx[max(0, di) : n + min(0, di) or None, max(0, dj) : n + min(0, dj) or None]
+            rows.append(a.ravel())
+            cols.append(b.ravel())
+            lengths.append(np.full(a.size, np.hypot(di, dj)))
+    r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(lengths)
+    order = np.lexsort((c, r))
+    r, c, w = r[order], c[order], w[order]
+    return np.searchsorted(r, np.arange(n * n + 1)).astype(np.int32), c.astype(np.int32), r, w
+
+
+def _shifted(a: np.ndarray, di: int, dj: int, fill) -> np.ndarray:
+    """Window content after moving the origin by (di, dj) cells; new cells are ``fill``."""
+    out = np.full_like(a, fill)
+    n = a.shape[0]
+    if abs(di) < n and abs(dj) < n:
+        src = a[max(0, di) : n + min(0, di), max(0, dj) : n + min(0, dj)]
+        out[max(0, -di) : n + min(0, -di), max(0, -dj) : n + min(0, -dj)] = src
+    return out
+
+
+class HeightGrid:
+    def __init__(self, settings: NavSettings, radius: float, centre_xy):
+        self.s = settings
+        self.radius = radius
+        self.cell = settings.cell_m
+        self.n = int(round(settings.window_m / self.cell))
+        self.zmin = np.full((self.n, self.n), np.inf, np.float32)
+        self.zmax = np.full((self.n, self.n), -np.inf, np.float32)
+        self.bumped = np.zeros((self.n, self.n), bool)
+        self.origin = self._cell_of(np.asarray(centre_xy, float)) - self.n // 2
+        self._indptr, self._indices, self._rows, self._lengths = _neighbour_edges(self.n)
+        self._costs: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _cell_of(self, xy: np.ndarray) -> np.ndarray:
+        return np.floor(np.asarray(xy, float) / self.cell).astype(np.int64)
+
+    def to_index(self, xy) -> np.ndarray:
+        return self._cell_of(xy) - self.origin
+
+    def centres(self, cells: np.ndarray) -> np.ndarray:
+        return (np.asarray(cells) + self.origin + 0.5) * self.cell
+
+    def inside(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells)
+        return np.all((cells >= 0) & (cells < self.n), axis=-1)
+
+    def recentre(self, xy) -> None:
+        """Keep the robot within an eighth of the window of its centre by shifting whole cells."""
+        offset = self.to_index(xy) - self.n // 2
+        if np.all(np.abs(offset) <= self.n // 8):
+            return
+        di, dj = int(offset[0]), int(offset[1])
+        self.zmin = _shifted(self.zmin, di, dj, np.inf)
+        self.zmax = _shifted(self.zmax, di, dj, -np.inf)
+        self.bumped = _shifted(self.bumped, di, dj, False)
+        self.origin = self.origin + offset
+        self._costs = None
+
+    def add(self, points_world: np.ndarray, base_z: float) -> None:
+        """Insert returns below the overhang clearance (ceilings and canopies do not block a ground robot)."""
+        p = np.asarray(points_world)
+        p = p[p[:, 2] <= base_z + self.s.overhang_clearance]
+        cells = self.to_index(p[:, :2])
+        keep = self.inside(cells)
+        flat = cells[keep, 0] * self.n + cells[keep, 1]
+        z = p[keep, 2].astype(np.float32)
+        np.minimum.at(self.zmin.reshape(-1), flat, z)
+        np.maximum.at(self.zmax.reshape(-1), flat, z)
+        self._costs = None
+
+    def bump(self, xy) -> None:
+        """Something the LiDAR did not show stopped the vehicle here: remember it as an obstacle."""
+        cell = self.to_index(xy)
+        if self.inside(cell):
+            self.bumped[cell[0], cell[1]] = True
+            self._costs = None
+
+    def obstacles(self) -> np.ndarray:
+        ground = minimum_filter(self.zmin, size=self.s.ground_window, mode="constant", cval=np.inf)
+        with np.errstate(invalid="ignore"):
+            tall = np.isfinite(self.zmax) & (self.zmax - ground > self.s.obstacle_height)
+        return tall | self.bumped
+
+    def costs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(cost per cell, clearance in m): lethal within the vehicle radius, costly up to the inflation."""
+        if self._costs is None:
+            free = (~self.obstacles()).astype(np.uint8)
+            clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5) * self.cell
+            lethal_r = self.radius + self.cell / 2
+            span = max(self.s.inflation_m - lethal_r, 1e-6)
+            near = np.clip((self.s.inflation_m - clearance) / span, 0, 1)
+            cost = (1 + NEAR_COST * near**2).astype(np.float64)
+            cost[clearance <= lethal_r] = LETHAL_COST
+            self._costs = (cost, clearance)
+        return self._costs
+
+    def plan(self, start_xy, goal_xy, tolerance: float) -> GridPath | None:
+        """Cheapest path from the robot to the goal (or, off the window, towards it); None: no path."""
+        cost, _ = self.costs()
+        start = self.to_index(start_xy)
+        if not self.inside(start):
+            return None
+        cost = self._free_start(cost, start)
+        flat_cost = cost.reshape(-1)
+        weights = self._lengths * (flat_cost[self._rows] + flat_cost[self._indices]) / 2
+        graph = sp.csr_matrix((weights, self._indices, self._indptr), shape=(self.n**2, self.n**2))
+        s_flat = int(start[0] * self.n + start[1])
+        dist, pred = dijkstra(graph, directed=True, indices=s_flat, return_predecessors=True)
+        reachable = np.nonzero(np.isfinite(dist))[0]
+        cells = np.column_stack([reachable // self.n, reachable % self.n])
+        gap = np.linalg.norm(self.centres(cells) - np.asarray(goal_xy, float), axis=1)
+        if self.inside(self.to_index(goal_xy)):
+            near = gap <= tolerance
+            if not near.any():
+                return None
+            # the reachable cell nearest the goal, unless a much shorter path ends almost as close
+            score = dist[reachable[near]] * self.cell + 4 * gap[near]
+            target = reachable[near][np.argmin(score)]
+            target_gap = 0.0
+        else:
+            k = int(np.argmin(dist[reachable] * self.cell + gap))
+            target, target_gap = reachable[k], float(gap[k])
+        return self._walk_back(pred, s_flat, int(target), target_gap)
+
+    def _free_start(self, cost: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """A robot pushed into its own lethal zone may still drive out of it."""
+        if np.isfinite(cost[start[0], start[1]]):
+            return cost
+        cost = cost.copy()
+        r = int(np.ceil(0.5 / self.cell))
+        lo, hi = np.maximum(start - r, 0), np.minimum(start + r + 1, self.n)
+        block = cost[lo[0] : hi[0], lo[1] : hi[1]]
+        block[~np.isfinite(block)] = 1 + 2 * NEAR_COST
+        return cost
+
+    def _walk_back(self, pred: np.ndarray, start: int, target: int, target_gap: float) -> GridPath:
+        chain = [target]
+        while chain[-1] != start:
+            chain.append(int(pred[chain[-1]]))
+        flat = np.array(chain[::-1])
+        cells = np.column_stack([flat // self.n, flat % self.n])
+        xy = self.centres(cells)
+        length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+        return GridPath(cells, xy, length, target_gap)

@@ -1,0 +1,178 @@
+"""Benchmark metrics as the CMU exploration environment defines them, and the world's explorable volume.
+
+Explored volume: 0.5 m voxels that ever held a LiDAR return (world frame) × 0.125 m³. Distance: summed
+over steps of at least 0.2 m. Time: from the first 0.2 m of motion. Explorable volume (ground truth):
+the voxels a noise-free scan hits from every vehicle-reachable place at ~2 m spacing.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from schemas import Header, SimMetrics
+from schemas.classes import CLASSES
+from sim_bridge.config import LidarSettings, VehicleSettings
+from sim_bridge.sensors import Lidar, base_matrix
+from sim_bridge.vehicle import probe_moves
+from sim_bridge.world import World
+
+VOXEL = 0.5
+MIN_STEP = 0.2
+TRAJECTORY_FIELDS = ("t", "x", "y", "z", "yaw", "v", "class")
+log = logging.getLogger("sge.sim_bridge.metrics")
+
+
+def voxel_keys(points: np.ndarray, voxel: float = VOXEL) -> np.ndarray:
+    """Unique int64 keys of the voxels holding the points (21 bits per axis, ±500 km at 0.5 m)."""
+    ijk = np.floor(np.asarray(points, float) / voxel).astype(np.int64) + (1 << 20)
+    return np.unique((ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2])
+
+
+class MetricsTracker:
+    def __init__(self, world: str, explorable_volume: float = 0.0):
+        self.world = world
+        self.explorable_volume = explorable_volume
+        self.voxels: set[int] = set()
+        self.distance = 0.0
+        self.class_distance = np.zeros(len(CLASSES))
+        self.first_motion: float | None = None
+        self.last_point: np.ndarray | None = None
+        self.trajectory: list[tuple] = []
+
+    def add_returns(self, points_world: np.ndarray) -> None:
+        if len(points_world):
+            self.voxels.update(voxel_keys(points_world).tolist())
+
+    def on_pose(self, t: float, xyz, yaw: float, v: float, cls: int) -> None:
+        p = np.asarray(xyz, float)
+        self.trajectory.append((t, *p.tolist(), yaw, v, CLASSES[cls]))
+        if self.last_point is None:
+            self.last_point = p
+            return
+        step = float(np.linalg.norm(p - self.last_point))
+        if step >= MIN_STEP:
+            self.distance += step
+            self.class_distance[cls] += step
+            self.last_point = p
+            if self.first_motion is None:
+                self.first_motion = t
+
+    @property
+    def explored_volume(self) -> float:
+        return len(self.voxels) * VOXEL**3
+
+    def snapshot(self, now: float, stuck_events: int, collisions: int) -> SimMetrics:
+        share = self.class_distance / self.distance if self.distance > 0 else self.class_distance
+        coverage = 100.0 * self.explored_volume / self.explorable_volume if self.explorable_volume > 0 else 0.0
+        return SimMetrics(
+            header=Header(stamp=now),
+            world=self.world,
+            explored_volume=self.explored_volume,
+            explorable_volume=self.explorable_volume,
+            coverage=coverage,
+            distance=self.distance,
+            time=0.0 if self.first_motion is None else now - self.first_motion,
+            stuck_events=stuck_events,
+            collisions=collisions,
+            class_share={CLASSES[i]: float(s) for i, s in enumerate(share) if s > 0},
+        )
+
+    def write(self, folder: Path, metrics: SimMetrics, extra: dict | None = None) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        summary = metrics.model_dump(mode="json") | (extra or {})
+        (folder / "metrics.json").write_text(json.dumps(summary, indent=2))
+        with open(folder / "trajectory.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(TRAJECTORY_FIELDS)
+            writer.writerows(self.trajectory)
+
+
+def reachable_cells(world: World, start_xyz, vehicle: VehicleSettings, step: float = 0.5) -> np.ndarray:
+    """Ground points (M, 3) the vehicle can reach from ``start_xyz``: a flood fill in waves over an xy
+    grid of ``step``, each move checked by the vehicle's own probe (steps, slopes, obstacles)."""
+    lo, hi = _region(world)
+    shape = np.maximum(np.ceil((hi - lo) / step).astype(int), 1)
+    height = np.full(shape, np.nan)
+    start_cell = np.clip(np.floor((np.asarray(start_xyz[:2]) - lo) / step).astype(int), 0, shape - 1)
+    height[tuple(start_cell)] = start_xyz[2]
+    frontier = start_cell[None, :]
+    moves = np.array([(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)])
+    while len(frontier):
+        cand = (frontier[:, None, :] + moves[None]).reshape(-1, 2)
+        parent = np.repeat(frontier, len(moves), axis=0)
+        inside = np.all((cand >= 0) & (cand < shape), axis=1)
+        cand, parent = cand[inside], parent[inside]
+        new = np.isnan(height[cand[:, 0], cand[:, 1]])
+        cand, parent = cand[new], parent[new]
+        if not len(cand):
+            break
+        start = np.column_stack([lo + (parent + 0.5) * step, height[parent[:, 0], parent[:, 1]]])
+        probe = probe_moves(world, start, lo + (cand + 0.5) * step, vehicle)
+        cand, z = cand[probe.ok], probe.z[probe.ok]
+        flat, first = np.unique(cand[:, 0] * shape[1] + cand[:, 1], return_index=True)
+        frontier = cand[first]
+        height[frontier[:, 0], frontier[:, 1]] = z[first]
+    cells = np.argwhere(np.isfinite(height))
+    return np.column_stack([lo + (cells + 0.5) * step, height[cells[:, 0], cells[:, 1]]])
+
+
+def _region(world: World) -> tuple[np.ndarray, np.ndarray]:
+    region = world.meta.get("region")
+    if region is not None:
+        return np.asarray(region[:2], float), np.asarray(region[2:], float)
+    return world.bounds[0, :2].astype(float), world.bounds[1, :2].astype(float)
+
+
+def _spawn_xyz(world: World) -> np.ndarray:
+    from sim_bridge.vehicle import ground_at_spawn
+
+    x, y, _ = world.spawn
+    return np.array([x, y, ground_at_spawn(world, x, y)])
+
+
+def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettings, spacing: float = 2.0) -> int:
+    places = reachable_cells(world, _spawn_xyz(world), vehicle)
+    k = max(1, int(round(spacing / 0.5)))
+    lo, _ = _region(world)
+    cells = np.floor((places[:, :2] - lo) / 0.5).astype(int)
+    places = places[(cells[:, 0] % k == 0) & (cells[:, 1] % k == 0)]
+    sensor = Lidar(lidar)
+    voxels: set[int] = set()
+    for x, y, z in places:
+        ranges, _, world_T_lidar, dirs = sensor.cast(world, base_matrix(x, y, z, 0.0))
+        hit = np.isfinite(ranges) & (ranges >= lidar.min_range)
+        points = world_T_lidar[:3, 3] + dirs[hit].astype(np.float64) * ranges[hit, None]
+        voxels.update(voxel_keys(points).tolist())
+    log.info("%s: %d reachable places at %.1f m, %d voxels", world.name, len(places), spacing, len(voxels))
+    return len(voxels)
+
+
+def world_digest(world: World, lidar: LidarSettings, vehicle: VehicleSettings, spacing: float) -> str:
+    h = hashlib.sha1()
+    h.update(f"{world.name}|{world.seed}|{world.spawn}|{spacing}".encode())
+    h.update(lidar.model_dump_json().encode() + vehicle.model_dump_json().encode())
+    h.update(np.ascontiguousarray(world.mesh.vertices).tobytes() + np.ascontiguousarray(world.mesh.faces).tobytes())
+    h.update(world.face_class.tobytes())
+    return h.hexdigest()[:16]
+
+
+def explorable_volume(world: World, lidar: LidarSettings, vehicle: VehicleSettings, cache_dir: str | Path,
+                      spacing: float = 2.0) -> float:
+    """Ground-truth explorable volume (m³), cached on disk by world, seed, mesh and sensor/vehicle model."""
+    path = Path(cache_dir) / f"explorable_{world.name}_{world.seed}_{world_digest(world, lidar, vehicle, spacing)}.json"
+    if path.is_file():
+        try:
+            return float(json.loads(path.read_text())["explorable_volume"])
+        except (ValueError, KeyError) as e:
+            log.warning("ignoring unreadable cache %s: %s", path, e)
+    count = explorable_voxels(world, lidar, vehicle, spacing)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"world": world.name, "seed": world.seed, "voxels": count,
+                                "explorable_volume": count * VOXEL**3}))
+    return count * VOXEL**3

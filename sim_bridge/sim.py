@@ -1,0 +1,159 @@
+"""The simulator core: one physics step at a time, returning what to publish. No bus here."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from schemas import (
+    CameraInfo,
+    DepthImage,
+    Header,
+    LabelImage,
+    Message,
+    NavGoal,
+    PointCloud,
+    Pose,
+    PoseStamped,
+    RgbImage,
+    SimClock,
+)
+from schemas.classes import CLASSES
+from schemas.keys import CAMERA_INFO, CLOCK, DEPTH, LABELS_GT, LIDAR, METRICS, NAV_STATUS, POSE_GT, RGB, Topic
+from sim_bridge.config import SimConfig
+from sim_bridge.metrics import MetricsTracker, explorable_volume
+from sim_bridge.navigation import Navigator
+from sim_bridge.sensors import Camera, Lidar, base_matrix
+from sim_bridge.vehicle import Vehicle
+from sim_bridge.world import World
+
+Outgoing = list[tuple[Topic, Message]]
+EPS = 1e-9
+log = logging.getLogger("sge.sim_bridge")
+
+
+def load(config: SimConfig) -> World:
+    from sim_bridge.worlds import load_world
+
+    return load_world(config.world, seed=config.seed)
+
+
+class _Schedule:
+    """Sensor times on a fixed grid from an offset; due at the first physics step at or after each."""
+
+    def __init__(self, rate_hz: float, offset: float):
+        self.period = 1.0 / rate_hz
+        self.next = offset
+
+    def due(self, now: float) -> bool:
+        if now + EPS < self.next:
+            return False
+        while self.next <= now + EPS:
+            self.next += self.period
+        return True
+
+
+class Simulator:
+    def __init__(self, config: SimConfig, world: World | None = None):
+        self.config = c = config
+        self.world = world if world is not None else load(config)
+        lidar_seed, camera_seed = np.random.SeedSequence(c.seed).spawn(2)
+        self.lidar_rng, self.camera_rng = np.random.default_rng(lidar_seed), np.random.default_rng(camera_seed)
+        x, y, yaw = self.world.spawn
+        self.vehicle = Vehicle(self.world, c.vehicle, x, y, yaw)
+        self.lidar = Lidar(c.lidar)
+        self.camera = Camera(c.camera)
+        self.nav = Navigator(c.nav, c.vehicle, (x, y), 1.0 / c.nav_status_rate_hz)
+        explorable = 0.0
+        if c.explorable_volume:
+            explorable = explorable_volume(self.world, c.lidar, c.vehicle, c.cache_dir)
+        self.metrics = MetricsTracker(self.world.name, explorable)
+        self.time = 0.0
+        self.steps = 0
+        self.seq: dict[str, int] = {}
+        self._lidar_due = _Schedule(c.lidar.rate_hz, c.lidar.offset_s)
+        self._camera_due = _Schedule(c.camera.rate_hz, c.camera.offset_s)
+        self._metrics_due = _Schedule(c.metrics_rate_hz, 0.0)
+        self._results_due = _Schedule(1.0 / c.results_period_s, c.results_period_s)
+        st = self.vehicle.state
+        self.metrics.on_pose(0.0, (st.x, st.y, st.z), st.yaw, st.v, st.cls)
+
+    @property
+    def finished(self) -> bool:
+        return self.config.max_sim_time > 0 and self.time >= self.config.max_sim_time - EPS
+
+    def header(self, frame: str) -> Header:
+        n = self.seq.get(frame, 0)
+        self.seq[frame] = n + 1
+        return Header(stamp=self.time, frame_id=frame, seq=n)
+
+    def world_T_base(self) -> np.ndarray:
+        st = self.vehicle.state
+        return base_matrix(st.x, st.y, st.z, st.yaw)
+
+    def on_goal(self, goal: NavGoal) -> Outgoing:
+        self.nav.set_goal(goal, self.time, self.vehicle.state)
+        return self._drain_status()
+
+    def step(self) -> Outgoing:
+        """Advance one physics step: drive, then publish pose, then any sensor due at this stamp."""
+        dt = self.config.physics_dt
+        v, w = self.nav.command(self.vehicle.state, self.time)
+        blocked_before = self.vehicle.blocked
+        st = self.vehicle.step(v, w, dt)
+        if self.vehicle.blocked and not blocked_before:
+            self.nav.on_blocked(st)
+        self.steps += 1
+        self.time = self.steps * dt
+        self.metrics.on_pose(self.time, (st.x, st.y, st.z), st.yaw, st.v, st.cls)
+        out: Outgoing = [
+            (CLOCK, SimClock(header=self.header("sim"), real_time_factor=self.config.real_time_factor)),
+            (POSE_GT, PoseStamped(header=self.header("world"), pose=Pose.planar(st.x, st.y, st.z, st.yaw))),
+        ]
+        if self._lidar_due.due(self.time):
+            out.append((LIDAR, self._scan()))
+        if self.config.camera_enabled and self._camera_due.due(self.time):
+            out += self._frame()
+        out += self._drain_status()
+        if self._metrics_due.due(self.time):
+            out.append((METRICS, self.snapshot()))
+        if self._results_due.due(self.time) or self.finished:
+            self.write_results()
+        return out
+
+    def _drain_status(self) -> Outgoing:
+        out = [(NAV_STATUS, s) for s in self.nav.outbox]
+        self.nav.outbox.clear()
+        return out
+
+    def _scan(self) -> PointCloud:
+        scan = self.lidar.scan(self.world, self.world_T_base(), self.lidar_rng)
+        self.metrics.add_returns(scan.world)
+        self.nav.add_scan(scan.world, self.vehicle.state)
+        return PointCloud(header=self.header("lidar"), xyz=scan.points, time=scan.time, sensor_pose=self.lidar.mount)
+
+    def _frame(self) -> Outgoing:
+        frame = self.camera.render(self.world, self.world_T_base(), self.camera_rng)
+        header = self.header("camera")
+        return [
+            (CAMERA_INFO, self.camera_info(header)),
+            (RGB, RgbImage(header=header, data=frame.rgb)),
+            (DEPTH, DepthImage(header=header, data=frame.depth)),
+            (LABELS_GT, LabelImage(header=header, data=frame.labels, classes=list(CLASSES))),
+        ]
+
+    def camera_info(self, header: Header) -> CameraInfo:
+        cam, s = self.camera, self.config.camera
+        return CameraInfo(header=header, width=s.width, height=s.height, fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy,
+                          depth_min=s.depth_min, depth_max=s.depth_max, mount=cam.mount)
+
+    def snapshot(self):
+        return self.metrics.snapshot(self.time, self.vehicle.stuck_events, self.vehicle.collisions)
+
+    def write_results(self, folder: str | Path | None = None) -> Path:
+        path = Path(folder or self.config.results_dir)
+        extra = {"seed": self.config.seed, "sim_time": self.time, "nav_results": dict(self.nav.results)}
+        self.metrics.write(path, self.snapshot(), extra)
+        return path

@@ -1,0 +1,162 @@
+import numpy as np
+import pytest
+
+from schemas import ExploredUpdate, Header, Odometry, Pose, TabooList, ValidatedWaypoints, Vector3, WaypointEvent
+from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
+from services.planner.config import PlannerConfig
+from services.planner.node import PlannerNode
+from sge.bus.memory import MemoryHub
+
+
+class Driver:
+    """Plays the validator, odometry and supervisor around one planner on an in-memory hub."""
+
+    def __init__(self, tmp_path, **overrides):
+        self.hub = MemoryHub()
+        values = dict(state_dir=tmp_path, solution_limit=20, merge_radius=0.5) | overrides
+        self.config = PlannerConfig(**values)
+        self.node = PlannerNode(self.hub.bus(), self.config)
+        self.bus = self.hub.bus()
+        self.plans = []
+        self.bus.subscribe(PLAN, self.plans.append)
+
+    def restart(self):
+        self.node.bus.close()
+        self.node = PlannerNode(self.hub.bus(), self.config)
+        self.hub.drain()
+
+    def send(self, topic, msg):
+        self.bus.publish(topic, msg)
+        self.hub.drain()
+
+    def odom(self, t, x, y):
+        self.send(ODOM, Odometry(header=Header(stamp=t), pose=Pose.planar(x, y)))
+
+    def waypoints(self, t, points, utility=None):
+        points = np.asarray(points, dtype=float)
+        utility = np.ones(len(points), dtype=np.float32) if utility is None else utility
+        self.send(WAYPOINTS, ValidatedWaypoints(header=Header(stamp=t), points=points, utility=utility))
+
+    def event(self, t, waypoint_id, outcome):
+        self.send(WAYPOINT_EVENTS, WaypointEvent(header=Header(stamp=t), waypoint_id=waypoint_id,
+                                                 position=Vector3(), outcome=outcome))
+
+
+def test_plan_carries_ids_points_and_source_stamps(tmp_path):
+    d = Driver(tmp_path)
+    d.waypoints(1.0, [[10, 0, 0], [2, 0, 0]])
+    assert d.plans == []  # no pose yet: nothing to plan from
+    d.odom(1.1, 0, 0)
+    d.waypoints(2.0, [[5, 0, 0]])
+    plan = d.plans[-1]
+    assert plan.ids.tolist() == [1, 2, 0]
+    np.testing.assert_array_equal(plan.points[:, 0], [2, 5, 10])
+    assert plan.source_stamps.tolist() == [1.0, 2.0, 1.0]
+    assert plan.cost == pytest.approx(10.0)
+    assert plan.header.stamp == 2.0 and plan.solve_ms > 0
+
+
+def test_resolves_on_removals_and_large_moves_only(tmp_path):
+    d = Driver(tmp_path)
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, [[10, 0, 0], [20, 0, 0], [30, 0, 0], [0, 40, 0]])
+    count = len(d.plans)
+    d.odom(1.5, 1.0, 0)  # under resolve_distance
+    assert len(d.plans) == count
+    d.odom(2.0, 3.0, 0)
+    assert len(d.plans) == count + 1
+    d.event(3.0, 0, "visited")
+    d.event(3.1, 3, "failed")
+    assert d.plans[-1].ids.tolist() == [1, 2]
+    assert d.node.counters["removed_visited"] == 1 and d.node.counters["removed_failed"] == 1
+    d.event(3.2, 99, "visited")
+    assert d.node.counters["event_unknown_id"] == 1
+    d.send(EXPLORED, ExploredUpdate(header=Header(stamp=4.0), voxel_size=0.5, voxels=np.array([[40, 0, 0]])))
+    assert d.plans[-1].ids.tolist() == [2]
+    d.send(TABOO, TabooList(header=Header(stamp=5.0), centres=np.array([[30.0, 0, 0]]),
+                            half_sizes=np.array([2.0]), expires=np.array([60.0])))
+    assert d.plans[-1].ids.tolist() == []  # an empty plan: nothing left to explore
+    assert d.node.counters["removed_taboo"] == 1
+
+
+def test_bad_batches_are_counted_not_raised(tmp_path):
+    d = Driver(tmp_path)
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, [[1, 0, 0], [2, 0, 0]], utility=np.ones(1, dtype=np.float32))
+    assert d.node.counters["dropped_bad_batch"] == 1
+    d.waypoints(1.5, [[1, 0, 0], [np.nan, 0, 0]])
+    assert d.node.counters["rejected_not_finite"] == 1 and d.plans[-1].ids.tolist() == [0]
+
+
+def test_bound_holds_on_the_bus(tmp_path):
+    d = Driver(tmp_path, max_nodes=12)
+    d.odom(0.0, 0, 0)
+    rng = np.random.default_rng(5)
+    for k in range(6):
+        d.waypoints(float(k + 1), rng.uniform(-30, 30, (5, 3)))
+        assert len(d.plans[-1].ids) <= 12
+    assert d.node.counters["dropped_full"] == 30 - 12
+
+
+def mission_phase_one(d: Driver):
+    rng = np.random.default_rng(7)
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, rng.uniform(-40, 40, (8, 3)))
+    d.waypoints(2.0, rng.uniform(-40, 40, (8, 3)))
+    d.event(2.5, int(d.plans[-1].ids[0]), "visited")
+    d.send(EXPLORED, ExploredUpdate(header=Header(stamp=3.0), voxel_size=2.0,
+                                    voxels=np.floor(rng.uniform(-20, 20, (300, 3)) / 2).astype(np.int32)))
+    d.send(TABOO, TabooList(header=Header(stamp=3.5), centres=np.array([[10.0, 10, 0]]),
+                            half_sizes=np.array([8.0]), expires=np.array([100.0])))
+
+
+def mission_phase_two(d: Driver):
+    rng = np.random.default_rng(8)
+    d.odom(4.0, 6, 2)
+    d.waypoints(5.0, rng.uniform(-40, 40, (8, 3)))
+    d.event(5.5, int(d.plans[-1].ids[0]), "failed")
+
+
+def snapshot(node: PlannerNode) -> dict:
+    p = node.planner
+    return {
+        "goals": [(w.id, w.point.tolist(), w.stamp, w.utility) for w in p.goals.waypoints()],
+        "next_id": p.goals.next_id,
+        "explored": (p.explored.voxel_size, p.explored.keys().tolist()),
+        "taboo": (p.taboo.centres.tolist(), p.taboo.half_sizes.tolist(), p.taboo.expires.tolist()),
+        "order": p.order, "robot": p.robot.tolist(), "home": p.home.tolist(), "now": p.now,
+    }
+
+
+def plan_content(plan):
+    return plan.ids.tolist(), plan.points.tolist(), plan.source_stamps.tolist(), plan.cost
+
+
+def test_restarted_planner_resumes_the_same_mission(tmp_path):
+    steady = Driver(tmp_path / "steady")
+    mission_phase_one(steady)
+    before = snapshot(steady.node)
+    assert before["explored"][1] and before["goals"]
+
+    restarted = Driver(tmp_path / "restarted")
+    mission_phase_one(restarted)
+    restarted.restart()
+    assert snapshot(restarted.node) == before
+    assert restarted.node.counters["state_restored"] == 1
+    assert plan_content(restarted.plans[-1]) == plan_content(steady.plans[-1])  # republished at start
+
+    mission_phase_two(steady)
+    mission_phase_two(restarted)
+    assert snapshot(restarted.node) == snapshot(steady.node)
+    assert plan_content(restarted.plans[-1]) == plan_content(steady.plans[-1])
+    assert restarted.plans[-1].header.seq == steady.plans[-1].header.seq
+
+
+def test_unreadable_state_starts_empty(tmp_path):
+    (tmp_path / "planner.npz").write_bytes(b"not a state file")
+    d = Driver(tmp_path)
+    assert d.node.counters["state_load_failed"] == 1 and len(d.node.planner.goals) == 0
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, [[3, 0, 0]])
+    assert d.plans[-1].ids.tolist() == [0]
+    assert not (tmp_path / "planner.npz.tmp").exists()

@@ -1,0 +1,214 @@
+import numpy as np
+import pytest
+
+from schemas import Header, NavStatus, Plan
+from services.supervisor.config import SupervisorConfig
+from services.supervisor.core import Supervisor
+from services.supervisor.errors import ClockWentBack, InvalidInput, UnknownGoal
+from services.supervisor.policy import State
+
+
+def plan(*points, ids=None):
+    pts = np.array(points, dtype=float).reshape(-1, 3)
+    ids = np.arange(1, len(pts) + 1) if ids is None else np.asarray(ids)
+    return Plan(ids=ids, points=pts, source_stamps=np.zeros(len(pts)))
+
+
+def status(goal_id, state, stamp, **kw):
+    return NavStatus(header=Header(stamp=stamp), goal_id=goal_id, state=state, **kw)
+
+
+def make(**config):
+    sup = Supervisor(SupervisorConfig(**config))
+    sup.observe_odom(0.0, np.zeros(3))
+    return sup
+
+
+def drive(sup, start, end, t0, t1, steps=20):
+    """Odometry along a straight line from ``start`` to ``end`` between stamps t0 and t1."""
+    for f, t in zip(np.linspace(0, 1, steps), np.linspace(t0, t1, steps), strict=True):
+        sup.observe_odom(t, np.asarray(start) + f * (np.asarray(end) - np.asarray(start)))
+
+
+def test_first_plan_sends_its_head_and_later_plans_do_not_interrupt():
+    sup = make()
+    sup.observe_plan(plan([10, 0, 0], [20, 0, 0]))
+    goals = sup.take().goals
+    assert [(g.goal_id, g.position.x, g.kind) for g in goals] == [(1, 10.0, "explore")]
+    assert sup.state is State.NAVIGATING and sup.target.waypoint_id == 1
+    assert sup.active.t_planned == pytest.approx(10.0)  # 10 m at 1 m/s
+    sup.observe_plan(plan([5, 5, 0], ids=[9]))
+    assert sup.take().goals == [] and sup.target.waypoint_id == 1
+
+
+def test_goal_within_tau_is_visited_and_the_next_head_is_sent():
+    sup = make()
+    sup.observe_plan(plan([10, 0, 0], [10, 10, 0]))
+    sup.take()
+    drive(sup, [0, 0, 0], [9.5, 0, 0], 0.0, 9.5)
+    out = sup.take()
+    assert [(e.waypoint_id, e.outcome) for e in out.events] == [(1, "visited")]
+    assert [(g.goal_id, g.position.y) for g in out.goals] == [(2, 10.0)]  # plan still lists 1: skipped
+    assert sup.visited == 1 and sup.state is State.NAVIGATING
+
+
+def test_nav_reached_status_counts_as_visited():
+    sup = make()
+    sup.observe_plan(plan([10, 0, 0]))
+    sup.take()
+    sup.observe_nav_status(status(1, "reached", 4.0))
+    assert [(e.waypoint_id, e.outcome) for e in sup.take().events] == [(1, "visited")]
+    assert sup.state is State.WAITING
+
+
+def test_goal_expires_past_150_percent_of_the_estimate_and_becomes_taboo():
+    sup = make(taboo_c=1.0, taboo_min_duration_s=30.0)
+    sup.observe_plan(plan([20, 0, 0]))
+    sup.take()
+    drive(sup, [0, 0, 0], [15, 0, 0], 0.0, 30.0)  # estimate 20 s, budget 30 s: not yet expired
+    assert sup.state is State.NAVIGATING and sup.take().events == []
+    sup.observe_odom(30.1, np.array([15.0, 0.0, 0.0]))
+    out = sup.take()
+    assert [(e.waypoint_id, e.outcome) for e in out.events] == [(1, "failed")]
+    assert [(g.goal_id, g.cancel) for g in out.goals] == [(1, True)]
+    assert out.taboo_changed and len(sup.taboo) == 1
+    entry = sup.taboo.entries[0]
+    assert entry.centre == (20.0, 0.0, 0.0) and entry.half_size == pytest.approx(2.0)
+    assert entry.expires == pytest.approx(30.1 + (20.0 - 5.0) ** 2)  # c (t_planned - t'_planned)^2
+
+
+def test_nav_path_length_replaces_the_euclidean_estimate_and_remaining_distance_sets_t_prime():
+    sup = make(taboo_c=0.5)
+    sup.observe_plan(plan([10, 0, 0]))
+    sup.observe_nav_status(status(1, "active", 0.5, path_length=30.0, distance_remaining=30.0))
+    assert sup.active.t_planned == pytest.approx(30.0)
+    sup.observe_nav_status(status(1, "active", 44.0, path_length=12.0, distance_remaining=6.0))
+    assert sup.active.t_planned == pytest.approx(30.0)  # the planned length is the one at the start
+    sup.observe_nav_status(status(1, "active", 45.1))
+    assert sup.taboo.entries[0].expires == pytest.approx(45.1 + 0.5 * (30.0 - 6.0) ** 2)
+
+
+def test_nav_failure_becomes_taboo_with_the_minimum_duration():
+    sup = make(taboo_min_duration_s=30.0)
+    sup.observe_plan(plan([8, 0, 0]))
+    sup.observe_nav_status(status(1, "failed", 2.0))
+    out = sup.take()
+    assert [e.outcome for e in out.events] == ["failed"]
+    assert sup.taboo.entries[0].expires == pytest.approx(32.0)  # (8 - 8)^2 = 0: floored
+    sup.observe_odom(31.9, np.zeros(3))
+    assert len(sup.taboo) == 1 and not sup.take().taboo_changed
+    sup.observe_odom(32.0, np.zeros(3))
+    assert len(sup.taboo) == 0 and sup.take().taboo_changed
+
+
+def test_taboo_can_be_switched_off():
+    sup = make(taboo_enabled=False)
+    sup.observe_plan(plan([8, 0, 0]))
+    sup.observe_nav_status(status(1, "failed", 2.0))
+    out = sup.take()
+    assert [e.outcome for e in out.events] == ["failed"] and len(sup.taboo) == 0 and not out.taboo_changed
+
+
+def explored_line(length=30.0):
+    """A supervisor that drove from (0,0) to (length,0): relocation nodes every ~2 m along x."""
+    sup = make()
+    sup.observe_plan(plan([length, 0, 0], ids=[100]))
+    drive(sup, [0, 0, 0], [length, 0, 0], 0.0, length, steps=int(length * 2) + 1)
+    assert [e.outcome for e in sup.take().events] == ["visited"]
+    return sup
+
+
+def test_relocation_beyond_20_m_drives_the_graph_node_by_node_then_the_goal():
+    sup = explored_line()
+    now = sup.now
+    sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))  # 31 m away, near the first node
+    goals = sup.take().goals
+    assert sup.state is State.RELOCATING and sup.relocations == 1
+    assert [g.kind for g in goals] == ["relocate"]
+    visited_nodes = [goals[0].position.x]
+    for _ in range(40):
+        if sup.state is not State.RELOCATING:
+            break
+        sup.observe_plan(plan([5.0, 5.0, 0.0], ids=[102]))  # exploration is paused meanwhile
+        now += 2.0
+        sup.observe_nav_status(status(sup.active.goal_id, "reached", now))
+        visited_nodes += [g.position.x for g in sup.take().goals]
+    assert sup.state is State.NAVIGATING and sup.active.kind == "explore" and sup.target.waypoint_id == 101
+    assert visited_nodes[-1] == -1.0  # the goal itself, after the nodes
+    assert visited_nodes[-2] == pytest.approx(0.0)  # v_g: the node nearest the goal
+    assert np.all(np.diff(visited_nodes[:-1]) < 0)  # back along the line
+
+
+def test_no_relocation_within_20_m():
+    sup = explored_line()
+    sup.observe_plan(plan([11.0, 0.0, 0.0], ids=[101]))  # 19 m away
+    assert sup.state is State.NAVIGATING and [g.kind for g in sup.take().goals] == ["explore"]
+    assert sup.relocations == 0
+
+
+def test_no_relocation_when_start_and_goal_share_the_nearest_node():
+    sup = explored_line()
+    sup.observe_plan(plan([30.0, 25.0, 0.0], ids=[101]))  # far, but the last node is nearest to both
+    assert sup.state is State.NAVIGATING and sup.relocations == 0
+
+
+def test_relocation_can_be_switched_off():
+    sup = explored_line()
+    sup.reconfigure(SupervisorConfig(relocation_enabled=False))
+    sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))
+    assert sup.state is State.NAVIGATING and sup.relocations == 0
+
+
+def test_failed_relocation_leg_goes_straight_to_the_goal():
+    sup = explored_line()
+    sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))
+    sup.observe_nav_status(status(sup.active.goal_id, "failed", sup.now + 1))
+    assert sup.state is State.NAVIGATING and sup.active.kind == "explore"
+    assert sup.counters["relocations_aborted"] == 1 and sup.failed == 0
+
+
+def test_completion_after_idle_time_with_an_empty_plan():
+    sup = make(completion_idle_s=20.0)
+    sup.observe_plan(plan())
+    sup.observe_odom(100.0, np.zeros(3))
+    assert sup.state is State.STARTING  # the mission has not started: never complete
+    sup.observe_plan(plan([3, 0, 0]))
+    sup.observe_nav_status(status(1, "reached", 101.0))
+    sup.observe_plan(plan())
+    assert sup.state is State.WAITING
+    sup.observe_odom(120.9, np.zeros(3))
+    assert sup.state is State.WAITING and not sup.progress().complete
+    sup.observe_odom(121.0, np.zeros(3))
+    progress = sup.progress()
+    assert progress.complete and progress.state == "complete" and "no valid waypoint" in progress.reason
+    sup.observe_plan(plan([0, 6, 0], ids=[7]))  # a new valid waypoint resumes the mission
+    assert sup.state is State.NAVIGATING and not sup.progress().complete
+
+
+def test_explored_updates_are_incremental_with_a_periodic_full_set():
+    sup = make(explored_full_period_s=5.0)
+    ground = np.array([[1.5, 0.5, -0.2], [2.5, -1.5, -0.2], [8.0, 0.0, -0.2]])
+    sup.observe_scan(5.0, ground, None)
+    updates = sup.take().explored
+    assert [(len(u.voxels), u.full) for u in updates] == [(2, False), (2, True)]
+    sup.observe_scan(6.0, ground + [0.0, 0.0, 0.1], None)
+    assert sup.take().explored == []
+    sup.observe_odom(6.5, np.array([7.0, 0.0, 0.0]))
+    sup.observe_scan(7.0, ground, None)
+    assert [(u.voxels.tolist(), u.total) for u in sup.take().explored] == [([[8, 0, -1]], 3)]
+
+
+def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
+    sup = make()
+    sup.observe_plan(plan([10, 0, 0]))
+    with pytest.raises(InvalidInput):
+        sup.observe_odom(1.0, np.array([np.nan, 0.0, 0.0]))
+    with pytest.raises(UnknownGoal):
+        sup.observe_nav_status(status(99, "reached", 1.0))
+    with pytest.raises(InvalidInput):
+        sup.observe_plan(Plan(ids=np.arange(2), points=np.zeros((1, 3)), source_stamps=np.zeros(2)))
+    sup.observe_plan(plan([np.nan, 0, 0], [4, 0, 0], ids=[5, 6]))
+    assert sup.counters["plan_points_invalid"] == 1 and [t.waypoint_id for t in sup.plan] == [6]
+    with pytest.raises(ClockWentBack):
+        sup.observe_odom(sup.now - 60.0, np.zeros(3))
+    assert sup.state is State.NAVIGATING and sup.active.goal_id == 1 and sup.visited == sup.failed == 0

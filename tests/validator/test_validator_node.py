@@ -1,0 +1,97 @@
+import numpy as np
+from validator_scenes import flat, with_box
+
+from schemas import ExploredUpdate, Header, Odometry, PointCloud, Pose, TabooList, WaypointCandidates
+from schemas.keys import CANDIDATES, EXPLORED, ODOM, REGISTERED_SCAN, TABOO, WAYPOINTS
+from services.validator.config import ValidatorConfig
+from services.validator.node import ValidatorNode
+from sge.bus import MemoryHub
+
+
+def candidates(points, stamp):
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    return WaypointCandidates(
+        header=Header(stamp=stamp),
+        points=pts,
+        utility=np.ones(len(pts), dtype=np.float32),
+        pixels=np.zeros((len(pts), 2), dtype=np.int32),
+    )
+
+
+def taboo_at(centre, expires):
+    return TabooList(centres=np.array([centre], float), half_sizes=np.array([2.0]), expires=np.array([expires]))
+
+
+class Harness:
+    def __init__(self, config=None, before=None):
+        self.hub = MemoryHub()
+        self.io = self.hub.bus()
+        if before is not None:
+            before(self.io)
+        self.node = ValidatorNode(self.hub.bus(), config or ValidatorConfig())
+        self.out = []
+        self.io.subscribe(WAYPOINTS, self.out.append)
+
+    def send(self, topic, msg):
+        self.io.publish(topic, msg)
+        self.hub.drain()
+
+
+def test_node_validates_candidates_against_scans_taboo_and_explored():
+    h = Harness()
+    h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
+    scene = with_box(flat(extent=8.0), 4.0, 0.0, 1.5, 0.5).astype(np.float32)
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=scene))
+    h.send(TABOO, taboo_at([0.0, 5.0, 0.0], expires=10.0))
+    h.send(EXPLORED, ExploredUpdate(voxel_size=1.0, voxels=np.array([[-3, 0, 0]], dtype=np.int32), full=True))
+    points = [[1.0, -2.0, 0.0], [4.0, 0.0, 0.5], [0.0, 5.0, 0.0], [-2.5, 0.5, 0.0]]
+    h.send(CANDIDATES, candidates(points, stamp=2.0))
+    h.send(CANDIDATES, candidates(points, stamp=11.0))  # the taboo cube has expired by then
+    first, second = h.out
+    assert first.header.stamp == 2.0
+    assert first.points.tolist() == [[1.0, -2.0, 0.0]]
+    assert first.rejected == {"obstacle": 1, "taboo": 1, "explored": 1}
+    assert second.points.tolist() == [[1.0, -2.0, 0.0], [0.0, 5.0, 0.0]]
+    assert second.rejected == {"obstacle": 1, "explored": 1}
+    assert h.node.counters["rejected.taboo"] == 1 and h.node.counters["accepted"] == 3
+
+
+def test_every_batch_is_published_even_when_empty():
+    h = Harness(ValidatorConfig(boundary={"box": (-1, -1, -1, 1, 1, 1)}))
+    h.send(CANDIDATES, candidates([[5.0, 0.0, 0.0], [6.0, 0.0, 0.0]], stamp=3.0))
+    h.send(CANDIDATES, candidates(np.zeros((0, 3)), stamp=4.0))
+    assert [(m.header.stamp, len(m.points), m.rejected) for m in h.out] == [(3.0, 0, {"boundary": 2}), (4.0, 0, {})]
+
+
+def test_bad_inputs_are_counted_not_raised():
+    h = Harness()
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=flat(extent=2.0).astype(np.float32)))
+    bad = candidates([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]], 2.0).model_copy(update={"utility": np.ones(1, np.float32)})
+    h.send(CANDIDATES, bad)
+    h.send(CANDIDATES, candidates([[np.nan, 0.0, 0.0], [1.0, 0.0, 0.0]], 3.0))
+    h.send(TABOO, TabooList(centres=np.zeros((1, 3)), half_sizes=np.zeros(2), expires=np.zeros(1)))
+    assert h.node.counters["dropped.no_robot_pose"] == 1
+    assert h.node.counters["dropped.malformed_candidates"] == 1
+    assert h.node.counters["dropped.malformed_taboo"] == 1
+    assert [m.rejected for m in h.out] == [{"malformed_candidates": 2}, {"invalid": 1}]
+    assert h.out[1].points.tolist() == [[1.0, 0.0, 0.0]]
+
+
+def test_node_asks_for_the_taboo_list_and_explored_set_on_start():
+    def supervisor_state(bus):
+        bus.serve(TABOO, lambda: taboo_at([0.0, 0.0, 0.0], expires=100.0))
+        bus.serve(EXPLORED, lambda: ExploredUpdate(voxel_size=1.0, voxels=np.array([[5, 5, 0]], np.int32), full=True))
+
+    h = Harness(before=supervisor_state)
+    h.send(CANDIDATES, candidates([[0.0, 0.0, 0.0], [5.5, 5.5, 0.0], [10.0, 0.0, 0.0]], stamp=1.0))
+    assert h.out[0].rejected == {"taboo": 1, "explored": 1}
+
+
+def test_config_update_over_the_bus_changes_the_boundary():
+    from schemas import ConfigUpdate
+    from schemas.keys import CONFIG
+
+    h = Harness()
+    h.io.publish(CONFIG, ConfigUpdate(service="validator", values={"boundary": {"box": [0, 0, -1, 1, 1, 1]}}), service="validator")
+    h.send(CANDIDATES, candidates([[5.0, 0.0, 0.0]], stamp=1.0))
+    assert h.out[0].rejected == {"boundary": 1}
