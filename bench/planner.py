@@ -49,7 +49,9 @@ def our_params(args: argparse.Namespace, **fixed) -> PlannerParams:
     return PlannerParams.model_validate({**values, "time_limit_ms": args.time_limit_ms, **fixed})
 
 
-def receding_horizon(size: int, args: argparse.Namespace) -> dict:
+def receding_horizon(size: int, args: argparse.Namespace, extra: dict[str, PlannerParams] | None = None) -> dict:
+    """The same sequence of goal-list changes is fed to ours (which drives the robot) and to ``extra``
+    planner variants; each warm-starts from its own previous order."""
     rng = np.random.default_rng(args.seed + size)
     side = 15.0 * np.sqrt(size)  # keeps the waypoint density alike across sizes
 
@@ -57,33 +59,45 @@ def receding_horizon(size: int, args: argparse.Namespace) -> dict:
         return np.column_stack([rng.uniform(-side / 2, side / 2, (k, 2)), rng.uniform(0, 2, k)])
 
     params = our_params(args, merge_radius=0, max_nodes=size)
-    planner = Planner(params)
-    planner.set_robot(np.zeros(3))
-    planner.add_waypoints(sample(size), np.ones(size), stamp=0.0)
-    planner.solve()
-    cold_settings = params.model_copy()
+    variants = {"ours": params} | {k: v.model_copy(update={"merge_radius": 0, "max_nodes": size})
+                                   for k, v in (extra or {}).items()}
+    planners = {name: Planner(p) for name, p in variants.items()}
+    first = sample(size)
+    for planner in planners.values():
+        planner.set_robot(np.zeros(3))
+        planner.add_waypoints(first, np.ones(size), stamp=0.0)
+        planner.solve()
+    driver = planners["ours"]
     reference_settings = params.model_copy(update={"time_limit_ms": args.reference_ms})
     rows = []
     for step in range(args.steps):
-        head = planner.order[0]
-        planner.set_robot(planner.goals.get(head).point)  # the robot reached the head of the plan
-        others = planner.order[1:]
+        head = driver.order[0]
+        robot = driver.goals.get(head).point  # the robot reached the head of the plan
+        others = sorted(driver.order[1:])
         gone = [head, *rng.choice(others, size=int(rng.integers(0, 4)), replace=False).tolist()]
-        planner.remove(gone)
-        planner.add_waypoints(sample(len(gone)), np.ones(len(gone)), stamp=float(step + 1))
+        new = sample(len(gone))
+        plans = {}
+        for name, planner in planners.items():
+            planner.set_robot(robot)
+            planner.remove(gone)
+            planner.add_waypoints(new, np.ones(len(new)), stamp=float(step + 1))
+            plans[name] = planner.solve()
 
-        plan = planner.solve()
-        waypoints = planner.goals.waypoints()
-        _, cost = planner.cost_matrix(waypoints)
+        waypoints = driver.goals.waypoints()
+        _, cost = driver.cost_matrix(waypoints)
         node_of = {w.id: k + 1 for k, w in enumerate(waypoints)}
-        ours_cost = int(np.rint(plan.cost * params.cost_scale))
-        cold = solve_path(cost, cold_settings)
-        reference = solve_path(cost, reference_settings, [node_of[i] for i in plan.ids])
-        best = min(ours_cost, cold.cost, reference.cost)
-        rows.append({"step": step, "nodes": len(waypoints), "warm": plan.warm,
-                     "ours_gap": 100 * (ours_cost / best - 1), "cold_gap": 100 * (cold.cost / best - 1),
-                     "reference_gap": 100 * (reference.cost / best - 1),
-                     "ours_ms": plan.solve_ms, "cold_ms": cold.solve_ms, "ours_cpu_ms": plan.cpu_ms, "best_m": best / params.cost_scale})
+        costs = {name: int(np.rint(plan.cost * params.cost_scale)) for name, plan in plans.items()}
+        cold = solve_path(cost, params)
+        best_start = min(costs, key=costs.get)
+        reference = solve_path(cost, reference_settings, [node_of[i] for i in plans[best_start].ids])
+        best = min(*costs.values(), cold.cost, reference.cost)
+        row = {"step": step, "nodes": len(waypoints), "warm": plans["ours"].warm, "best_m": best / params.cost_scale,
+               "cold_gap": 100 * (cold.cost / best - 1), "cold_ms": cold.solve_ms,
+               "reference_gap": 100 * (reference.cost / best - 1)}
+        for name, plan in plans.items():
+            row |= {f"{name}_gap": 100 * (costs[name] / best - 1), f"{name}_ms": plan.solve_ms,
+                    f"{name}_cpu_ms": plan.cpu_ms}
+        rows.append(row)
     return {"size": size, "steps": rows, **summarise(rows)}
 
 
@@ -144,7 +158,7 @@ def print_tables(report: dict, console: Console) -> None:
 
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
-    console = Console()
+    console = Console(width=170)
     started = time.perf_counter()
     optima = read_optima(TSPLIB / "optimal-lengths.txt")
     report = {

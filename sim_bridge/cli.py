@@ -20,7 +20,9 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("--up-axis", choices=("X", "Y", "Z"), help="override the mesh file's up axis")
     view.add_argument("--scale", type=float, default=1.0, help="mesh units to metres")
     view.add_argument("--out", type=Path, default=Path("results/sim/view"))
-    sub.add_parser("dataset", help="export RGB + label images for segmentation training (see its --help)", add_help=False)
+    sub.add_parser(
+        "dataset", help="export RGB + label images for segmentation training (see its --help)", add_help=False
+    )
     return parser
 
 
@@ -44,17 +46,24 @@ def _view(args: argparse.Namespace) -> int:
         if not args.mesh.is_file():
             print(f"sge sim view: no such file {args.mesh}")
             return 2
-        world = load_mesh(args.mesh, up_axis=args.up_axis, scale=args.scale)
-        world.meta["generator"] = False
+        try:
+            world = load_mesh(args.mesh, up_axis=args.up_axis, scale=args.scale)
+        except (ValueError, OSError) as error:
+            print(f"sge sim view: cannot import {args.mesh}: {error}")
+            return 2
     else:
         world = make_world(args.world, seed=args.seed)
     built = time.perf_counter() - started
     paths = view(world, args.out)
     x, y, yaw = world.spawn
-    print(f"{world.name}: {len(world.mesh.faces)} faces, built in {built:.2f} s, extents {world.mesh.extents.round(1).tolist()} m")
+    print(
+        f"{world.name}: {len(world.mesh.faces)} faces, built in {built:.2f} s, extents {world.mesh.extents.round(1).tolist()} m"
+    )
     if "up_axis" in world.meta:
         print(f"up axis {world.meta['up_axis']} ({world.meta['up_axis_source']})")
-    print(f"spawn x={x:.2f} y={y:.2f} yaw={yaw:.2f}, region {[round(v, 1) for v in world.meta.get('region', [])]}")
+    print(
+        f"spawn x={x:.2f} y={y:.2f} yaw={yaw:.2f}, region {[round(v, 1) for v in world.meta.get('region', [])]}"
+    )
     print("labelled class areas [m^2]:")
     for name, area in sorted(world.class_areas().items(), key=lambda kv: -kv[1]):
         print(f"  {name:<13} {area:10.1f}")

@@ -124,7 +124,7 @@ class HeightGrid:
         """(cost per cell, clearance in m): lethal within the vehicle radius, costly up to the inflation."""
         if self._costs is None:
             free = (~self.obstacles()).astype(np.uint8)
-            clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5) * self.cell
+            clearance = np.minimum(cv2.distanceTransform(free, cv2.DIST_L2, 5), self.n) * self.cell
             lethal_r = self.radius + self.cell / 2
             span = max(self.s.inflation_m - lethal_r, 1e-6)
             near = np.clip((self.s.inflation_m - clearance) / span, 0, 1)

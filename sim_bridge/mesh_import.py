@@ -27,6 +27,7 @@ with 1.5 m clearance (or 80 % of the best available); facing the longest free ho
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -61,9 +62,13 @@ _TO_Z_UP = {  # rows: new x, y, z in terms of the file's axes (right-handed rota
 def load_mesh(path: str | Path, up_axis: str | None = None, scale: float = 1.0) -> World:
     path = Path(path)
     if path.suffix.lower() == ".dae":
-        parts, declared, source, unit = _read_collada(path)
+        with warnings.catch_warnings():  # pycollada still builds numpy.matrix objects
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            parts, declared, source, unit = _read_collada(path)
     else:
         parts, declared, source, unit = _read_trimesh(path)
+    if not parts:
+        raise ValueError(f"{path}: no triangles to import")
     vertices = np.concatenate([p[0] for p in parts])
     if up_axis is not None:
         axis, source = up_axis.strip().upper()[:1], "argument"
@@ -75,41 +80,71 @@ def load_mesh(path: str | Path, up_axis: str | None = None, scale: float = 1.0) 
         axis = declared
     rotation = _TO_Z_UP[axis]
     offsets = np.cumsum([0] + [len(p[0]) for p in parts])[:-1]
-    faces = np.concatenate([p[1] + off for p, off in zip(parts, offsets)])
+    faces = np.concatenate([p[1] + off for p, off in zip(parts, offsets, strict=True)])
     mesh = trimesh.Trimesh(vertices=vertices @ rotation.T * (unit * scale), faces=faces, process=False)
     named = np.concatenate([np.full(len(p[1]), _class_from_names(p[2]), np.int16) for p in parts])
     world = World(name=path.stem, mesh=mesh, face_class=np.zeros(len(faces), np.uint8))
     world.face_class = _label_faces(world, named)
     present = sorted({int(c) for c in np.unique(world.face_class)})
-    world.meta = {"source": str(path), "up_axis": axis, "up_axis_source": source, "scale": unit * scale,
-                  "classes": [name for name, i in CLASS_ID.items() if i in present]}
+    world.meta = {
+        "source": str(path),
+        "up_axis": axis,
+        "up_axis_source": source,
+        "scale": unit * scale,
+        "classes": [name for name, i in CLASS_ID.items() if i in present],
+    }
     spawn, region = pick_spawn(world, top_down(world))
     if spawn is not None:
         world.spawn = spawn
-    world.meta["region"] = region if region is not None else [float(v) for v in (*world.bounds[0, :2], *world.bounds[1, :2])]
+    world.meta["region"] = (
+        region if region is not None else [float(v) for v in (*world.bounds[0, :2], *world.bounds[1, :2])]
+    )
     return world
 
 
 def _read_collada(path: Path):
     import collada
 
-    dae = collada.Collada(str(path), ignore=[collada.common.DaeUnsupportedError, collada.common.DaeBrokenRefError])
+    dae = collada.Collada(
+        str(path), ignore=[collada.common.DaeUnsupportedError, collada.common.DaeBrokenRefError]
+    )
     tools = " ".join(str(c.authoring_tool) for c in dae.assetInfo.contributors)
     unit = float(dae.assetInfo.unitmeter or 1.0)
+    node_names = _collada_node_names(dae)
     parts = []
     for bound in dae.scene.objects("geometry"):
         for prim in bound.primitives():
             if not hasattr(prim, "vertex_index"):
                 continue  # lines and points carry no surface
-            tris = prim if hasattr(prim, "vertex_index") and np.asarray(prim.vertex_index).ndim == 2 else prim.triangleset()
+            tris = prim if np.asarray(prim.vertex_index).ndim == 2 else prim.triangleset()
             index = np.asarray(tris.vertex_index).reshape(-1, 3)
             if len(index):
                 names = [bound.original.name, bound.original.id, getattr(prim.material, "name", None)]
-                parts.append((np.asarray(tris.vertex, float), index, names))
+                parts.append(
+                    (np.asarray(tris.vertex, float), index, names + node_names.get(bound.original.id, []))
+                )
     if "vcglib" in tools.lower() or "meshlab" in tools.lower():
         return parts, None, "geometry (MeshLab writes Y_UP whatever the data)", unit
     declared = str(dae.assetInfo.upaxis or "Y_UP")[:1]
     return parts, declared, "file", unit
+
+
+def _collada_node_names(dae) -> dict[str, list[str]]:
+    """Geometry id -> names of the scene nodes above it."""
+    import collada
+
+    found: dict[str, list[str]] = {}
+
+    def walk(node, names):
+        for child in getattr(node, "children", []):
+            if isinstance(child, collada.scene.GeometryNode):
+                found.setdefault(child.geometry.id, []).extend(names)
+            elif isinstance(child, collada.scene.Node):
+                walk(child, names + [child.id])
+
+    for node in dae.scene.nodes:
+        walk(node, [getattr(node, "id", None)])
+    return found
 
 
 def _read_trimesh(path: Path):

@@ -2,7 +2,8 @@
 
 Explored volume: 0.5 m voxels that ever held a LiDAR return (world frame) × 0.125 m³. Distance: summed
 over steps of at least 0.2 m. Time: from the first 0.2 m of motion. Explorable volume (ground truth):
-the voxels a noise-free scan hits from every vehicle-reachable place at ~2 m spacing.
+the voxels a scan hits from every vehicle-reachable place at ~2 m spacing (noise-free rays, counting
+each voxel its return could fall into within ±3 σ of noise).
 """
 
 from __future__ import annotations
@@ -147,7 +148,11 @@ def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettin
     for x, y, z in places:
         ranges, _, world_T_lidar, dirs = sensor.cast(world, base_matrix(x, y, z, 0.0))
         hit = np.isfinite(ranges) & (ranges >= lidar.min_range)
-        points = world_T_lidar[:3, 3] + dirs[hit].astype(np.float64) * ranges[hit, None]
+        d, r = dirs[hit].astype(np.float64), ranges[hit, None].astype(np.float64)
+        # every voxel a noisy return could land in (±3 σ along the ray): floors and walls on voxel
+        # boundaries fill two layers of voxels when measured, so they do here too
+        spread = 3 * lidar.noise_sigma
+        points = world_T_lidar[:3, 3] + np.concatenate([d * (r - spread), d * r, d * (r + spread)])
         voxels.update(voxel_keys(points).tolist())
     log.info("%s: %d reachable places at %.1f m, %d voxels", world.name, len(places), spacing, len(voxels))
     return len(voxels)

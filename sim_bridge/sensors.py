@@ -38,19 +38,28 @@ def base_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
 
 
 def rotate(v: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """v @ r.T for (N, 3) float32 rows, element-wise: a 3 × 3 BLAS product is slower than this when
-    OpenBLAS threads compete for the cores."""
-    r = r.astype(v.dtype)
-    return v[:, 0:1] * r[:, 0] + v[:, 1:2] * r[:, 1] + v[:, 2:3] * r[:, 2]
+    """v @ r.T for (N, 3) float32 rows, one output column at a time: numpy is slow on rows of three,
+    and a BLAS 3 × 3 product is slower still when OpenBLAS threads compete for the cores."""
+    r = r.astype(np.float32)
+    cols = [np.ascontiguousarray(v[:, k]) for k in range(3)]
+    out = np.empty(v.shape, np.float32)
+    for k in range(3):
+        out[:, k] = r[k, 0] * cols[0] + r[k, 1] * cols[1] + r[k, 2] * cols[2]
+    return out
 
 
-def _hash01(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """Deterministic value in [0, 1) per integer lattice cell (int32 arrays): texture fixed to the world."""
+def _hash(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """A well-mixed int32 per integer lattice cell: texture fixed to the world, not to the pixel."""
     h = i * np.int32(-1640531535) ^ j * np.int32(805459861) ^ k * np.int32(1274126177)
     h ^= h >> 13
     h *= np.int32(-2048144789)
     h ^= h >> 16
-    return (h & 0xFFFF).astype(np.float32) / np.float32(65536.0)
+    return h
+
+
+def _unit(h: np.ndarray, shift: int = 0) -> np.ndarray:
+    """16 bits of a hash as a value in [-0.5, 0.5)."""
+    return ((h >> shift) & 0xFFFF).astype(np.float32) * np.float32(1 / 65536.0) - np.float32(0.5)
 
 
 @dataclass
@@ -59,6 +68,7 @@ class LidarScan:
     time: np.ndarray  # (N,) float32, s after the sweep's stamp
     world: np.ndarray  # (N, 3) float64 returns in the world frame (noisy, as measured)
     classes: np.ndarray  # (N,) uint8 class of the surface hit
+    ray: np.ndarray  # (N,) index of each point's ray in the beam pattern
 
 
 class Lidar:
@@ -96,7 +106,7 @@ class Lidar:
         r = ranges[keep][:, None]
         points = self.dirs[keep] * r
         world_points = world_T_lidar[:3, 3] + dirs_world[keep].astype(np.float64) * r
-        return LidarScan(points, self.ray_time[keep], world_points, world.face_class[faces[keep]])
+        return LidarScan(points, self.ray_time[keep], world_points, world.face_class[faces[keep]], np.nonzero(keep)[0])
 
 
 @dataclass
@@ -185,9 +195,9 @@ class Camera:
         cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
         towards_camera = (n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) < 0
         lambert = 0.4 + 0.6 * np.maximum(0, np.where(towards_camera, cos_sun, -cos_sun))
-        grain = _hash01(*(np.floor(c * 12).astype(np.int32) for c in p)) - 0.5
-        blotch = _hash01(*(np.floor(c * 1.5).astype(np.int32) + 7919 for c in p)) - 0.5
-        tint = 1 + 0.12 * (_hash01(*(np.floor(c * 0.5).astype(np.int32) + 31 for c in p)) - 0.5)
+        grain = _unit(_hash(*(np.floor(c * 12).astype(np.int32) for c in p)))
+        coarse = _hash(*(np.floor(c * 1.5).astype(np.int32) for c in p))
+        blotch, tint = _unit(coarse), 1 + 0.12 * _unit(coarse, 16)
         tone = (1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * blotch) * lambert
         clear = np.exp(ranges * np.float32(-1 / 150.0))
         sky_t = np.clip(d[2] * 2 + 0.3, 0, 1)

@@ -11,6 +11,7 @@ from sim_bridge.config import VehicleSettings
 from sim_bridge.world import World
 
 MUD = CLASS_ID["mud"]
+CONTACT_SEPARATION = 0.5  # m between two places of contact for them to count as two collisions
 CEILING_MARGIN = 0.3  # m above the highest reachable step: where ground probes start, under any ceiling
 
 
@@ -25,19 +26,30 @@ class MoveProbe:
 def probe_moves(world: World, start: np.ndarray, end_xy: np.ndarray, s: VehicleSettings) -> MoveProbe:
     """Can the vehicle go from each start (x, y, ground z) to end (x, y)? Vectorised over N moves.
 
-    Terrain: the ground at the end is found below the start within one step or slope; the rise may not
-    exceed max(max_step, distance · tan(max_slope)) either way (no climbing walls, no driving off ledges).
+    Terrain: the ground at the end is found below the start within reach; it may rise or fall by at most
+    max(max_step, distance · tan(max_slope)) (no climbing walls, no driving off ledges), and the ground
+    under the footprint's front and rear edges at the end may not be steeper than max_slope.
     Obstacles: rays parallel to the terrain at probe_heights, from the centre and both sides of the
     footprint, as long as the move plus the radius."""
     start = np.asarray(start, float).reshape(-1, 3)
     end_xy = np.asarray(end_xy, float).reshape(-1, 2)
+    n = len(start)
     delta = end_xy - start[:, :2]
     dist = np.linalg.norm(delta, axis=1)
-    allowed = np.maximum(s.max_step, dist * np.tan(np.deg2rad(s.max_slope_deg)))
-    z_end, cls = world.surface_below(end_xy, start[:, 2] + allowed + CEILING_MARGIN)
-    terrain_ok = np.isfinite(z_end) & (np.abs(z_end - start[:, 2]) <= allowed)
-    collided = _obstacle_ahead(world, start, delta, dist, np.where(terrain_ok, z_end, start[:, 2]), s)
-    return MoveProbe(terrain_ok & ~collided, np.where(terrain_ok, z_end, start[:, 2]), cls, collided)
+    heading = delta / np.maximum(dist, 1e-12)[:, None]
+    tan_slope = np.tan(np.deg2rad(s.max_slope_deg))
+    allowed = np.maximum(s.max_step, dist * tan_slope)
+    reach = start[:, 2] + allowed + s.radius * tan_slope + CEILING_MARGIN
+    probes = np.concatenate([end_xy, end_xy + s.radius * heading, end_xy - s.radius * heading])
+    z, cls = world.surface_below(probes, np.tile(reach, 3))
+    z_end, z_front, z_rear = z[:n], z[n : 2 * n], z[2 * n :]
+    with np.errstate(invalid="ignore"):
+        terrain_ok = np.isfinite(z_end) & (np.abs(z_end - start[:, 2]) <= allowed)
+        steep = np.isfinite(z_front) & np.isfinite(z_rear) & (np.abs(z_front - z_rear) > 2 * s.radius * tan_slope)
+    terrain_ok &= ~steep
+    z_end = np.where(terrain_ok, z_end, start[:, 2])
+    collided = _obstacle_ahead(world, start, delta, dist, z_end, s)
+    return MoveProbe(terrain_ok & ~collided, z_end, cls[:n], collided)
 
 
 def _obstacle_ahead(world, start, delta, dist, z_end, s: VehicleSettings) -> np.ndarray:
@@ -99,6 +111,15 @@ class Vehicle:
         self.stuck_events = 0
         self.stuck_left = 0.0
         self.blocked = False
+        self._contact_at: np.ndarray | None = None
+
+    def _contact(self) -> None:
+        """Count a collision once per place: pushing on against the same obstacle is one collision."""
+        here = np.array([self.state.x, self.state.y])
+        if self._contact_at is None or np.linalg.norm(here - self._contact_at) > CONTACT_SEPARATION:
+            self.collisions += 1
+        self._contact_at = here
+        self.blocked = True
 
     @property
     def stuck(self) -> bool:
@@ -113,7 +134,7 @@ class Vehicle:
         v_max = s.max_speed * (s.mud_speed_factor if st.cls == MUD else 1.0)
         target = float(np.clip(v_cmd, 0.0, v_max))
         dv = float(np.clip(target - st.v, -s.max_accel * dt, s.max_accel * dt))
-        v = max(0.0, st.v + dv)
+        v = min(max(0.0, st.v + dv), v_max)  # mud drags the speed down at once, beyond the braking limit
         w_max = np.deg2rad(s.max_yaw_rate_deg)
         w = float(np.clip(yaw_rate_cmd, -w_max, w_max))
         heading = st.yaw + w * dt / 2
@@ -125,9 +146,7 @@ class Vehicle:
             return st
         probe = probe_moves(self.world, np.array([[st.x, st.y, st.z]]), end, s)
         if not probe.ok[0]:
-            if not self.blocked:
-                self.collisions += 1
-            self.blocked = True
+            self._contact()
             st.v = 0.0
             return st
         was_mud = st.cls == MUD

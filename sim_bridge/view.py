@@ -10,6 +10,7 @@ from PIL import Image
 from schemas.classes import CLASS_ID, CLASSES
 from sim_bridge.palette import PALETTE, palette_array
 from sim_bridge.world import World
+from sim_bridge.worlds import WORLDS
 from sim_bridge.worlds.topdown import Raster, top_down
 
 CAMERA_HEIGHT = 0.9  # m above the ground under the spawn
@@ -52,12 +53,24 @@ def floor_plan(world: World, raster: Raster, band: tuple[float, float] = (0.15, 
         plan[i, j] = np.where(np.isfinite(z), cls, plan[i, j])
     plan = plan.T.copy()  # rows = y, cols = x, for OpenCV
     tri = world.mesh.triangles
-    ix = np.clip(np.round((tri[..., 0].mean(1) - raster.xs[0]) / raster.resolution).astype(int), 0, len(raster.xs) - 1)
-    iy = np.clip(np.round((tri[..., 1].mean(1) - raster.ys[0]) / raster.resolution).astype(int), 0, len(raster.ys) - 1)
+    ix = np.clip(
+        np.round((tri[..., 0].mean(1) - raster.xs[0]) / raster.resolution).astype(int), 0, len(raster.xs) - 1
+    )
+    iy = np.clip(
+        np.round((tri[..., 1].mean(1) - raster.ys[0]) / raster.resolution).astype(int), 0, len(raster.ys) - 1
+    )
     local = floor[ix, iy]
     steep = np.abs(world.mesh.face_normals[:, 2]) < 0.5
     standing = steep & (tri[..., 2].min(1) < local + band[1]) & (tri[..., 2].max(1) > local + band[0])
-    pixels = np.round(np.stack([(tri[..., 0] - raster.xs[0]) / raster.resolution, (tri[..., 1] - raster.ys[0]) / raster.resolution], -1)).astype(np.int32)
+    pixels = np.round(
+        np.stack(
+            [
+                (tri[..., 0] - raster.xs[0]) / raster.resolution,
+                (tri[..., 1] - raster.ys[0]) / raster.resolution,
+            ],
+            -1,
+        )
+    ).astype(np.int32)
     for cls in sorted(np.unique(world.face_class[standing]), key=lambda c: CLASSES[c] == "door"):
         chosen = standing & (world.face_class == cls)
         cv2.polylines(plan, list(pixels[chosen]), True, int(cls), thickness=1)
@@ -83,9 +96,15 @@ def save_topdown(world: World, path: Path, raster: Raster | None = None) -> Rast
     ax.arrow(x, y, 4 * np.cos(yaw), 4 * np.sin(yaw), color="magenta", width=0.4)
     region = world.meta.get("region")
     if region:
-        ax.add_patch(Rectangle(region[:2], region[2] - region[0], region[3] - region[1], fill=False, ls="--", ec="k"))
+        ax.add_patch(
+            Rectangle(region[:2], region[2] - region[0], region[3] - region[1], fill=False, ls="--", ec="k")
+        )
     present = [CLASSES[i] for i in np.unique(plan)]
-    ax.legend(handles=[Patch(color=np.array(PALETTE[c]) / 255, label=c) for c in present], loc="upper left", bbox_to_anchor=(1.01, 1))
+    ax.legend(
+        handles=[Patch(color=np.array(PALETTE[c]) / 255, label=c) for c in present],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1),
+    )
     ax.set_title(f"{world.name} (seed {world.seed}): classes seen from above, spawn in magenta")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -109,7 +128,15 @@ def _floor_probe(world: World, x: float, y: float) -> float:
     return float(z + 0.5) if np.isfinite(z) else float(world.bounds[1, 2] + 1.0)
 
 
-def pinhole_frames(world: World, position, yaw: float, width: int = 320, height: int = 240, hfov_deg: float = 90.0, max_range: float = 60.0):
+def pinhole_frames(
+    world: World,
+    position,
+    yaw: float,
+    width: int = 320,
+    height: int = 240,
+    hfov_deg: float = 90.0,
+    max_range: float = 60.0,
+):
     """RGB (class colour, Lambert shading, distance haze), depth [m, 0 = no return], label ids."""
     f = width / 2 / np.tan(np.radians(hfov_deg) / 2)
     u, v = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
@@ -118,34 +145,57 @@ def pinhole_frames(world: World, position, yaw: float, width: int = 320, height:
     # optical (x right, y down, z forward) -> world for a level camera facing yaw
     rotation = np.array([[s, 0, c], [-c, 0, s], [0, -1, 0]])
     directions = optical @ rotation.T
-    ranges, classes, faces = world.raycast(np.asarray(position, float)[None], directions / np.linalg.norm(directions, axis=1, keepdims=True), max_range)
+    ranges, classes, faces = world.raycast(
+        np.asarray(position, float)[None],
+        directions / np.linalg.norm(directions, axis=1, keepdims=True),
+        max_range,
+    )
     hit = faces >= 0
     depth = np.zeros(len(ranges))
-    depth[hit] = ranges[hit] / np.linalg.norm(directions[hit], axis=1) * 1.0  # z-depth
+    depth[hit] = ranges[hit] / np.linalg.norm(directions[hit], axis=1)  # z-depth
     shade = np.ones(len(ranges))
     shade[hit] = 0.45 + 0.55 * np.abs(world.mesh.face_normals[faces[hit]] @ _LIGHT)
     haze = np.where(hit, np.clip(ranges / max_range, 0, 1) * 0.5, 0.0)
     sky = np.array(PALETTE["none"], float)
     rgb = palette_array()[classes] * shade[:, None] * (1 - haze[:, None]) + sky * haze[:, None]
     shape = (height, width)
-    return rgb.reshape(*shape, 3).astype(np.uint8), depth.reshape(shape).astype(np.float32), classes.reshape(shape)
+    return (
+        rgb.reshape(*shape, 3).astype(np.uint8),
+        depth.reshape(shape).astype(np.float32),
+        classes.reshape(shape),
+    )
 
 
 def camera_frames(world: World, width: int = 320, height: int = 240):
-    """The simulator's camera if it exists, else the pinhole renderer above."""
+    """The simulator's camera (sim_bridge.sensors) on a vehicle at the spawn; the pinhole renderer
+    above when that module is not importable."""
     position, yaw = spawn_pose(world)
-    return pinhole_frames(world, position, yaw, width, height)
+    try:
+        from sim_bridge.config import CameraSettings
+        from sim_bridge.sensors import Camera, base_matrix
+    except ImportError:
+        return pinhole_frames(world, position, yaw, width, height)
+    camera = Camera(CameraSettings(width=width, height=height))
+    frame = camera.render(
+        world, base_matrix(position[0], position[1], position[2] - CAMERA_HEIGHT, yaw), rng=None
+    )
+    return frame.rgb, frame.depth, frame.labels
 
 
 def save_camera(world: World, out: Path, stem: str) -> list[Path]:
-    rgb, depth, labels = camera_frames(world)
     from matplotlib import colormaps
 
+    rgb, depth, labels = camera_frames(world)
     finite = depth[depth > 0]
     scale = float(np.percentile(finite, 95)) if len(finite) else 1.0
     depth_rgb = (colormaps["turbo_r"](np.clip(depth / scale, 0, 1))[..., :3] * 255).astype(np.uint8)
     depth_rgb[depth == 0] = 0
-    paths = [out / f"{stem}_rgb.png", out / f"{stem}_depth.png", out / f"{stem}_labels.png", out / f"{stem}_camera.png"]
+    paths = [
+        out / f"{stem}_rgb.png",
+        out / f"{stem}_depth.png",
+        out / f"{stem}_labels.png",
+        out / f"{stem}_camera.png",
+    ]
     label_rgb = palette_array()[labels]
     Image.fromarray(rgb).save(paths[0])
     Image.fromarray((depth * 1000).clip(0, 65535).astype(np.uint16)).save(paths[1])  # millimetres
@@ -156,7 +206,7 @@ def save_camera(world: World, out: Path, stem: str) -> list[Path]:
 
 def view(world: World, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
-    stem = f"{world.name}_seed{world.seed}" if world.meta.get("generator", True) else world.name
+    stem = f"{world.name}_seed{world.seed}" if world.name in WORLDS else world.name
     topdown = out / f"{stem}_topdown.png"
     save_topdown(world, topdown)
     return [topdown, *save_camera(world, out, stem)]

@@ -40,6 +40,7 @@ class Plan:
     solve_ms: float
     warm: bool = False
     cpu_ms: float = 0.0
+    fallback: bool = False
 
 
 @dataclass
@@ -132,6 +133,7 @@ class Planner:
             solve_ms=route.solve_ms,
             warm=route.warm,
             cpu_ms=route.cpu_ms,
+            fallback=route.fallback,
         )
 
     def _return_costs(self, waypoints: list[Waypoint]) -> np.ndarray:

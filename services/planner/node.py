@@ -110,6 +110,7 @@ class PlannerNode(Node):
             return None
         self.solved_at = self.planner.robot.copy()
         self.counters["warm_starts" if result.warm else "cold_starts"] += 1
+        self.counters["solve_fallback"] += int(result.fallback)
         self.seq += 1
         return Plan(
             header=Header(stamp=self.planner.now, frame_id="world", seq=self.seq),

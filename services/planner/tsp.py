@@ -42,6 +42,10 @@ class SolverSettings(BaseModel):
     # Deterministic budget: when set, the search stops after this many solutions and no wall-clock
     # limit decides the result (same input -> same route), e.g. for runs on the in-memory bus.
     solution_limit: int | None = Field(None, ge=1)
+    # "wall": the time limit is wall-clock time (real time on the robot). "cpu": it is this thread's
+    # CPU time, as if the solver had a core to itself (benchmarks on a shared machine); checked by
+    # a callback that costs 10-20 % of the search, with a wall-clock cap of 20 x the limit.
+    budget_clock: Literal["wall", "cpu"] = "wall"
     first_solution: FirstSolution = "PATH_CHEAPEST_ARC"
     metaheuristic: Metaheuristic = "GUIDED_LOCAL_SEARCH"
     gls_lambda: float = Field(0.1, gt=0)  # guided_local_search_lambda_coefficient
@@ -56,7 +60,8 @@ class Route:
     cost: int  # integer cost including the final arc back to node 0
     solve_ms: float  # wall clock, what the time limit bounds
     warm: bool  # the search started from the given order
-    cpu_ms: float = 0.0  # this process's CPU time over the solve (below solve_ms when the CPU is shared)
+    cpu_ms: float = 0.0  # this thread's CPU time over the solve (below solve_ms when the CPU is shared)
+    fallback: bool = False  # no search result in time: the warm start (or cheapest insertion) as it was
 
 
 def route_cost(cost: np.ndarray, order) -> int:
@@ -109,7 +114,7 @@ def _trivial(cost: np.ndarray) -> list[int] | None:
 
 def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Route:
     """Best route 0 -> all nodes -> 0 found within the budget; ``initial`` (a permutation of 1..n) warm-starts it."""
-    start, cpu_start = time.perf_counter(), time.process_time()
+    start, cpu_start = time.perf_counter(), time.thread_time()
     cost = np.asarray(cost, dtype=np.int64)
     n = len(cost) - 1
     if initial is not None and sorted(initial) != list(range(1, n + 1)):
@@ -123,8 +128,12 @@ def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Rout
     routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost.tolist()))
     params = search_parameters(settings, settings.time_limit_ms)
     routing.CloseModelWithParameters(params)
-    if settings.solution_limit is None:  # what is left of the budget once the model is built
+    if settings.solution_limit is None and settings.budget_clock == "wall":  # what is left once built
         params.time_limit.FromMilliseconds(max(1, int(settings.time_limit_ms - _ms(start) - _READ_OUT_MS)))
+    elif settings.solution_limit is None:
+        params.time_limit.FromMilliseconds(int(20 * settings.time_limit_ms))
+        out_of_cpu = _cpu_limit(cpu_start, settings.time_limit_ms - _READ_OUT_MS)
+        routing.AddSearchMonitor(routing.solver().CustomLimit(out_of_cpu))
 
     assignment, warm = None, False
     if initial is not None:
@@ -133,8 +142,9 @@ def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Rout
             assignment, warm = routing.SolveFromAssignmentWithParameters(start_from, params), True
     if assignment is None:
         assignment, warm = routing.SolveWithParameters(params), False
-    if assignment is None:
-        raise RuntimeError(f"OR-Tools found no route (status {routing.status()})")
+    if assignment is None:  # out of time before a first solution (a starved CPU): keep a valid route
+        order = np.array(initial if initial is not None else cheapest_insertion(cost, [], range(1, n + 1)))
+        return Route(order, route_cost(cost, order), _ms(start), False, _cpu_ms(cpu_start), fallback=True)
     order = _read_order(routing, manager, assignment)
     return Route(order, route_cost(cost, order), _ms(start), warm, _cpu_ms(cpu_start))
 
@@ -153,4 +163,9 @@ def _ms(start: float) -> float:
 
 
 def _cpu_ms(start: float) -> float:
-    return (time.process_time() - start) * 1e3
+    return (time.thread_time() - start) * 1e3
+
+
+def _cpu_limit(start: float, limit_ms: float):
+    deadline = start + limit_ms / 1e3
+    return lambda: time.thread_time() > deadline

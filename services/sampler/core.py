@@ -12,7 +12,7 @@ import numpy as np
 
 from schemas import CameraInfo
 from services.sampler.config import SamplerConfig
-from services.sampler.utility import RoleTable, present_ids, role_table, uniform, utility
+from services.sampler.utility import RoleTable, role_table, uniform, utility, valid_depth
 
 MAX_DRAWS_PER_SAMPLE = 64  # rejection draws per wanted pixel before the exact fallback
 
@@ -90,15 +90,15 @@ def sample_indices(U: np.ndarray, m: int, rng: np.random.Generator, replace: boo
 
 
 def _draw(U: np.ndarray, rows: np.ndarray, row_cdf: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    # side="right" never lands on a zero-weight row or pixel (a flat step of the cdf).
-    r = np.minimum(np.searchsorted(row_cdf, targets, side="right"), len(rows) - 1)
-    out = np.empty(len(targets), np.int64)
-    for k, (row, target) in enumerate(zip(r.tolist(), targets.tolist(), strict=True)):
-        cdf = np.cumsum(U[row], dtype=np.float64)
-        # Where the target falls inside its row; clipped below the row's own total against round-off.
-        offset = min(max(target - (row_cdf[row] - rows[row]), 0.0), np.nextafter(cdf[-1], 0.0))
-        out[k] = row * U.shape[1] + int(np.searchsorted(cdf, offset, side="right"))
-    return out
+    # side="right" never lands on a zero-weight row or pixel (a flat step of a cdf); the clips only
+    # keep round-off at the very top of a cdf from stepping past the last positive row or pixel.
+    last_row = int(np.flatnonzero(rows > 0)[-1])
+    r = np.minimum(np.searchsorted(row_cdf, targets, side="right"), last_row)
+    unique, which = np.unique(r, return_inverse=True)
+    cdf = np.cumsum(U[unique], axis=1, dtype=np.float64)[which]  # (draws, W)
+    offset = np.clip(targets - (row_cdf[r] - rows[r]), 0.0, np.nextafter(cdf[:, -1], 0.0))
+    columns = (cdf <= offset[:, None]).sum(axis=1)  # searchsorted(side="right") row by row
+    return r * U.shape[1] + columns
 
 
 def _sample_exactly(flat: np.ndarray, chosen: list[int], m: int, rng: np.random.Generator) -> np.ndarray:
@@ -141,20 +141,17 @@ class Sampler:
             self._tables[key] = role_table(key, self.config)
         return self._tables[key]
 
-    def utility_map(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo, present=None):
+    def utility_map(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo) -> np.ndarray:
         check_frame(labels, depth, camera)
         table = self.table(classes)
         z_range = depth_range(self.config, camera)
         if self.config.mode == "uniform":
             return uniform(labels, depth, table, z_range)
-        return utility(labels, depth, table, self.config, z_range, present)
+        return utility(labels, depth, table, self.config, z_range)
 
     def select(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo) -> Selection:
-        check_frame(labels, depth, camera)
-        present = present_ids(labels)
-        U = self.utility_map(labels, depth, classes, camera, present)
+        U = self.utility_map(labels, depth, classes, camera)
         rows = row_sums(U)
-        total = float(rows.sum())
         flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
         selection = Selection(
@@ -162,19 +159,23 @@ class Sampler:
             utility=U.ravel()[flat].astype(np.float32),
             depth=depth.ravel()[flat].astype(np.float32),
             U=U,
-            total=total,
+            total=float(rows.sum()),
         )
-        self._describe(selection, present, labels, depth, classes, camera)
+        self._describe(selection, labels, depth, classes, camera)
         return selection
 
-    def _describe(self, selection: Selection, present, labels, depth, classes, camera: CameraInfo) -> None:
+    def _describe(self, selection: Selection, labels, depth, classes, camera: CameraInfo) -> None:
         """Input warnings, and the reason when nothing could be sampled."""
-        ids = np.flatnonzero(present)
         table = self.table(classes)
-        selection.unknown_present = tuple(sorted({classes[i] for i in ids if i < len(classes)} & set(table.unknown)))
-        selection.ids_beyond_table = bool(len(ids)) and int(ids[-1]) >= len(classes)
+        if table.unknown:
+            selection.unknown_present = tuple(
+                name for name in table.unknown
+                if np.isin(labels, [i for i, n in enumerate(classes) if n == name]).any()
+            )
+        selection.ids_beyond_table = len(classes) < 256 and int(labels.max()) >= len(classes)
         if selection.empty:
-            selection.reason = empty_reason(labels, depth, table, depth_range(self.config, camera))
+            z_range = depth_range(self.config, camera)
+            selection.reason = empty_reason(labels, depth, table, z_range, self.config.mode == "uniform")
 
 
 def check_frame(labels: np.ndarray, depth: np.ndarray, camera: CameraInfo) -> None:
@@ -186,13 +187,17 @@ def check_frame(labels: np.ndarray, depth: np.ndarray, camera: CameraInfo) -> No
         raise FrameMismatch(f"camera info is {camera.width}x{camera.height}, labels {labels.shape[1]}x{labels.shape[0]}")
 
 
-def empty_reason(labels: np.ndarray, depth: np.ndarray, table: RoleTable, z_range: tuple[float, float]) -> str:
-    valid = (depth >= z_range[0]) & (depth <= z_range[1])
+def empty_reason(labels: np.ndarray, depth: np.ndarray, table: RoleTable, z_range: tuple[float, float],
+                 uniform: bool = False) -> str:
+    valid = valid_depth(depth, *z_range) > 0
     if not valid.any():
         return f"no pixel has valid depth in [{z_range[0]:g}, {z_range[1]:g}] m"
-    usable = table.traversable[labels].astype(bool) | (table.base[labels] > 0)
+    usable = cv2.LUT(labels, table.traversable) > 0
+    if not uniform:
+        usable |= cv2.LUT(labels, table.base) > 0
+    what = "traversable" if uniform else "traversable or baseline"
     if not usable.any():
-        return "no traversable or baseline pixel (all obstacle, ignored or unknown classes)"
+        return f"no {what} pixel (all obstacle, ignored or unknown classes)"
     if not (usable & valid).any():
-        return "no traversable or baseline pixel has valid depth"
+        return f"no {what} pixel has valid depth in [{z_range[0]:g}, {z_range[1]:g}] m"
     return "utility is zero everywhere after rectification"

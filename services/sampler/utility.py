@@ -23,6 +23,7 @@ from services.sampler.config import ClassRole, SamplerConfig
 
 LABEL_IDS = 256
 MIN_EXP_ARG = -87.0
+Box = tuple[int, int, int, int]  # x, y, width, height
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,7 @@ class RoleTable:
     traversable: np.ndarray  # (256,) uint8, 1 for traversable ids
     c_a: np.ndarray  # (256,) float32, c_a of traversable ids
     base: np.ndarray  # (256,) float32, fixed utility of non-traversable ids (baseline, interest)
-    interest: np.ndarray  # (256,) uint8, 1 for object-of-interest ids
+    interest_ids: tuple[int, ...]  # every object-of-interest id
     obstacles: tuple[tuple[tuple[int, ...], float], ...]  # (ids of one obstacle class, its c_b)
     unknown: tuple[str, ...]  # names in the table with no configured role
     n_classes: int
@@ -48,34 +49,30 @@ def role_table(classes: list[str] | tuple[str, ...], config: SamplerConfig) -> R
     traversable = np.zeros(LABEL_IDS, np.uint8)
     c_a = np.zeros(LABEL_IDS, np.float32)
     base = np.zeros(LABEL_IDS, np.float32)
-    interest = np.zeros(LABEL_IDS, np.uint8)
+    interest, unknown = [], []
     obstacle_ids: dict[str, list[int]] = {}
     obstacle_c_b: dict[str, float] = {}
-    unknown = []
     for i in range(LABEL_IDS):
-        name = classes[i] if i < len(classes) else f"<id {i}>"
+        name = classes[i] if i < len(classes) else "<beyond the class table>"
         role = config.roles.get(name) if i < len(classes) else None
         if role is None:
             role = config.unknown_class_role
             if i < len(classes):
                 unknown.append(name)
-        _resolve(role, config, i, traversable, c_a, base)
-        interest[i] = role.is_interest
-        if role.role == "obstacle":
-            obstacle_ids.setdefault(name if i < len(classes) else "<unknown>", []).append(i)
-            obstacle_c_b[name if i < len(classes) else "<unknown>"] = config.c_b if role.c_b is None else role.c_b
+        if role.role == "traversable":
+            traversable[i] = 1
+            c_a[i] = config.c_a if role.c_a is None else role.c_a
+        elif role.role == "baseline":
+            base[i] = config.baseline_value if role.value is None else role.value
+        elif role.role == "interest":
+            base[i] = 0.0 if role.value is None else role.value
+        elif role.role == "obstacle":
+            obstacle_ids.setdefault(name, []).append(i)
+            obstacle_c_b[name] = config.c_b if role.c_b is None else role.c_b
+        if role.is_interest:
+            interest.append(i)
     obstacles = tuple((tuple(ids), obstacle_c_b[name]) for name, ids in obstacle_ids.items())
-    return RoleTable(traversable, c_a, base, interest, obstacles, tuple(unknown), len(classes))
-
-
-def _resolve(role: ClassRole, config: SamplerConfig, i: int, traversable, c_a, base) -> None:
-    if role.role == "traversable":
-        traversable[i] = 1
-        c_a[i] = config.c_a if role.c_a is None else role.c_a
-    elif role.role == "baseline":
-        base[i] = config.baseline_value if role.value is None else role.value
-    elif role.role == "interest":
-        base[i] = 0.0 if role.value is None else role.value
+    return RoleTable(traversable, c_a, base, tuple(interest), obstacles, tuple(dict.fromkeys(unknown)), len(classes))
 
 
 def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:
@@ -83,28 +80,51 @@ def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:
     return cv2.inRange(depth, float(z_min), float(z_max))
 
 
-def class_mask(labels: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:
-    """uint8 image that is 0 on the class and nonzero elsewhere: the input a distance transform wants."""
+def class_pixels(labels: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:
+    """uint8 image, 1 on the class (any of ``ids``) and 0 elsewhere."""
     if len(ids) == 1:
-        return (labels != ids[0]).view(np.uint8)
-    lut = np.full(LABEL_IDS, 1, np.uint8)
-    lut[list(ids)] = 0
+        return (labels == ids[0]).view(np.uint8)
+    lut = np.zeros(LABEL_IDS, np.uint8)
+    lut[list(ids)] = 1
     return cv2.LUT(labels, lut)
 
 
-def distance_to(mask: np.ndarray) -> np.ndarray:
-    return cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_3)
+def distance_to(not_class: np.ndarray) -> np.ndarray:
+    """Chamfer distance of every pixel to the nearest zero pixel of ``not_class``."""
+    return cv2.distanceTransform(not_class, cv2.DIST_L2, cv2.DIST_MASK_3)
 
 
-def neighbour_count(traversable: np.ndarray) -> np.ndarray:
-    """k_i: traversable 8-neighbours (the box sum over 3x3 minus the pixel; zero padding outside)."""
-    box = cv2.boxFilter(traversable, cv2.CV_32F, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    return cv2.subtract(box, traversable, dtype=cv2.CV_32F)
+def union(a: Box, b: Box) -> Box:
+    x, y = min(a[0], b[0]), min(a[1], b[1])
+    return x, y, max(a[0] + a[2], b[0] + b[2]) - x, max(a[1] + a[3], b[1] + b[3]) - y
 
 
-def present_ids(labels: np.ndarray) -> np.ndarray:
-    """(256,) bool: which label ids occur in the image."""
-    return cv2.calcHist([labels], [0], None, [LABEL_IDS], [0, LABEL_IDS]).ravel() > 0
+def distance_in(labels: np.ndarray, ids: tuple[int, ...], box: Box) -> np.ndarray | None:
+    """D from each pixel of ``box`` to the class; None when the class is not in view.
+
+    The transform runs on the bounding box of ``box`` and the class only. That is exact: a shortest
+    chamfer path between two pixels stays in their bounding box, so every pixel of ``box`` and every
+    pixel of the class are in the crop, and so is the path between them.
+    """
+    target = class_pixels(labels, ids)
+    found = cv2.boundingRect(target)
+    if found[2] == 0:
+        return None
+    x, y, w, h = union(box, found)
+    d = distance_to((target[y : y + h, x : x + w] == 0).view(np.uint8))
+    return d[box[1] - y : box[1] - y + box[3], box[0] - x : box[0] - x + box[2]]
+
+
+def neighbour_count(traversable: np.ndarray, box: Box) -> np.ndarray:
+    """k_i over ``box``: the 3x3 box sum minus the pixel, on the box grown by one pixel where the
+    image allows (zero padding only outside the image, i.e. outside counts as not traversable)."""
+    x0, y0 = max(box[0] - 1, 0), max(box[1] - 1, 0)
+    x1 = min(box[0] + box[2] + 1, traversable.shape[1])
+    y1 = min(box[1] + box[3] + 1, traversable.shape[0])
+    t = traversable[y0:y1, x0:x1]
+    k = cv2.boxFilter(t, cv2.CV_32F, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    k = cv2.subtract(k, t, dtype=cv2.CV_32F)
+    return k[box[1] - y0 : box[1] - y0 + box[3], box[0] - x0 : box[0] - x0 + box[2]]
 
 
 def utility(
@@ -113,44 +133,46 @@ def utility(
     table: RoleTable,
     config: SamplerConfig,
     z_range: tuple[float, float],
-    present: np.ndarray | None = None,
 ) -> np.ndarray:
-    """U(i) for every pixel, float32, shape of ``labels``; ``present`` from ``present_ids`` if known."""
-    present = present_ids(labels) if present is None else present
+    """U(i) for every pixel, float32, shape of ``labels``.
+
+    Eq. (1) is evaluated on the bounding box of the traversable pixels with valid depth (the only
+    pixels it applies to); everything else holds its class's fixed utility or 0.
+    """
     traversable = cv2.LUT(labels, table.traversable)
     valid = valid_depth(depth, *z_range)
+    drive = cv2.bitwise_and(valid, traversable)
+    out = cv2.copyTo(cv2.LUT(labels, table.base), valid)  # baseline / interest values where depth is valid
+    box = cv2.boundingRect(drive)
+    if box[2] == 0:
+        return out
+    region = (slice(box[1], box[1] + box[3]), slice(box[0], box[0] + box[2]))
 
     # c_a k_i, with one c_a per traversable class when they differ.
-    u = neighbour_count(traversable)
+    u = neighbour_count(traversable, box)
     single = table.single_c_a
-    u *= cv2.LUT(labels, table.c_a) if single is None else np.float32(single)
+    u *= cv2.LUT(labels[region], table.c_a) if single is None else np.float32(single)
 
-    # - sum_j c_bj / D_ij^2, one transform per obstacle class present.
+    # - sum_j c_bj / D_ij^2, one transform per obstacle class in view.
     for ids, c_b in table.obstacles:
-        if present[list(ids)].any():
-            d = distance_to(class_mask(labels, ids))
-            d *= d
-            with np.errstate(divide="ignore", invalid="ignore"):  # D = 0 only on the class itself: masked below
+        d = distance_in(labels, ids, box) if c_b != 0 else None
+        if d is not None:
+            d = cv2.multiply(d, d)
+            with np.errstate(divide="ignore"):  # D = 0 only on the class itself, never a drive pixel
                 u -= np.divide(np.float32(c_b), d, out=d)
 
     # + e^(1 - c_c D_l), nothing when no object of interest is in view.
-    interest_ids = tuple(np.flatnonzero(table.interest & present).tolist())
-    if interest_ids:
-        arg = distance_to(class_mask(labels, interest_ids))
-        arg *= np.float32(-config.c_c)
-        arg += np.float32(1.0)
+    d = distance_in(labels, table.interest_ids, box) if table.interest_ids else None
+    if d is not None:
+        arg = cv2.scaleAdd(d, -config.c_c, np.ones_like(d))
         # Below -87 e^x is under float32's smallest normal: 0 to float precision, and denormals are slow.
         u += cv2.exp(np.maximum(arg, np.float32(MIN_EXP_ARG), out=arg))
 
-    # + c_d z_i, then the rectification, on traversable pixels with valid depth only.
-    u = cv2.scaleAdd(cv2.copyTo(depth, valid), config.c_d, u)
+    # + c_d z_i and the rectification; NaN or inf where depth is invalid, which the mask drops.
+    u = cv2.scaleAdd(depth[region], config.c_d, u)
     np.maximum(u, np.float32(0.0), out=u)
-    u = cv2.copyTo(u, cv2.bitwise_and(valid, traversable))
-
-    # Non-traversable classes with a fixed utility (baseline, interest), where depth is valid.
-    if (present & (table.base > 0)).any():
-        u += cv2.copyTo(cv2.LUT(labels, table.base), valid)
-    return u
+    np.copyto(out[region], u, where=drive[region].view(bool))
+    return out
 
 
 def uniform(labels: np.ndarray, depth: np.ndarray, table: RoleTable, z_range: tuple[float, float]) -> np.ndarray:

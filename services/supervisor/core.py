@@ -14,7 +14,7 @@ import numpy as np
 from schemas import ExploredUpdate, Header, MissionProgress, NavGoal, NavStatus, Plan, Vector3, WaypointEvent
 from schemas.exploration import GoalKind
 from services.supervisor.config import SupervisorConfig
-from services.supervisor.errors import ClockWentBack, InvalidInput, UnknownGoal
+from services.supervisor.errors import ClockWentBack, InvalidInput, StaleGoal, UnknownGoal
 from services.supervisor.explored import ExploredRegion
 from services.supervisor.goals import ActiveGoal, Target, as_tuple, traverse_time
 from services.supervisor.policy import Event, State, transition
@@ -112,7 +112,11 @@ class Supervisor:
         self.advance(status.stamp)
         goal = self.active
         if goal is None or status.goal_id != goal.goal_id:
-            raise UnknownGoal(f"status {status.state!r} for goal {status.goal_id}, active {goal and goal.goal_id}")
+            self.step()  # its stamp still moves the clock
+            issued_before = status.goal_id <= self.goal_counter
+            raise (StaleGoal if issued_before else UnknownGoal)(
+                f"status {status.state!r} for goal {status.goal_id}, active {goal and goal.goal_id}"
+            )
         if status.distance_remaining > 0:
             goal.distance_remaining = status.distance_remaining
         if status.path_length > 0 and not goal.path_reported:
@@ -145,6 +149,9 @@ class Supervisor:
         pending = next((t for t in self.plan if t.waypoint_id not in self.finished), None)
         if pending is None:
             return
+        if self.robot is None:  # no traverse-time estimate without a position; the next plan retries
+            self.counters["plans_before_odometry"] += 1
+            return
         self.target = pending
         self.relocation_path = self._relocation_path(pending.array())
         self.fire(Event.FAR_GOAL if self.relocation_path else Event.GOAL)
@@ -176,7 +183,7 @@ class Supervisor:
 
     def _send(self, position: tuple[float, float, float], kind: GoalKind) -> None:
         self.goal_counter += 1
-        distance = float(np.linalg.norm(np.asarray(position) - self.robot)) if self.robot is not None else 0.0
+        distance = float(np.linalg.norm(np.asarray(position) - self.robot))
         t_planned = traverse_time(distance, self.config.nominal_speed, self.config.min_traverse_s)
         self.active = ActiveGoal(self.goal_counter, position, kind, self.now, t_planned)
         self.out.goals.append(self.active_goal_message())

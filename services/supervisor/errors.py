@@ -17,3 +17,9 @@ class UnknownGoal(SupervisorError):
 
 class ClockWentBack(SupervisorError):
     reason = "clock_went_back"
+
+
+class StaleGoal(UnknownGoal):
+    """Status for a goal this supervisor issued earlier and has moved on from (normal, not a fault)."""
+
+    reason = "stale_goal"

@@ -20,7 +20,7 @@ from schemas.keys import (
 )
 from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
-from services.supervisor.errors import ClockWentBack, SupervisorError
+from services.supervisor.errors import ClockWentBack, StaleGoal, SupervisorError
 from services.supervisor.persistence import CorruptState, load_state, save_state
 from services.supervisor.snapshot import restore, to_state
 from sge.bus import Bus
@@ -75,6 +75,9 @@ class SupervisorNode(Node):
             self.bus.publish(NAV_GOAL, core.active_goal_message())
         self._publish_progress(force=True)
 
+    def close(self) -> None:
+        self._persist(now=True)
+
     def reconfigure(self, config: SupervisorConfig) -> None:
         self.core.reconfigure(config)
         self._flush()
@@ -115,7 +118,8 @@ class SupervisorNode(Node):
     def _failed(self, stage: str, error: SupervisorError) -> None:
         key = f"dropped.{stage}.{error.reason}"
         self.counters[key] += 1
-        level = logging.WARNING if self.counters[key] <= QUIET_AFTER else logging.DEBUG
+        quiet = isinstance(error, StaleGoal) or self.counters[key] > QUIET_AFTER
+        level = logging.DEBUG if quiet else logging.WARNING
         self.log.log(level, "dropped %s: %s", stage, error)
 
     def _flush(self) -> None:

@@ -46,14 +46,12 @@ def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> Miss
                 values["state_dir"] = str(state / name)
             if name == "sim_bridge":
                 values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
-                values["results_dir"] = str(mission.results_dir)
+                values["results_dir"] = str(mission.results_dir / "sim")
             nodes.append(node_cls(hub.bus(), config_cls.load(None, **values)))
         monitor = Monitor(hub.bus())
         hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
         for node in nodes:
-            finish = getattr(node, "finish", None)
-            if finish is not None:
-                finish()
+            node.close()
         hub.drain()
     log.info("%s on %s seed %d: %s after %.0f s sim", mission.label, mission.world, mission.seed,
              monitor.record.progress.state, monitor.record.sim_time)

@@ -6,11 +6,19 @@ Faces wind counter-clockwise seen from outside, so floors face +z and ceilings -
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import trimesh
 
 from schemas.classes import CLASS_ID
 from sim_bridge.world import World
+
+
+@cache
+def _icosphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray]:
+    sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
+    return np.array(sphere.vertices), np.array(sphere.faces)
 
 
 class MeshBuilder:
@@ -49,11 +57,15 @@ class MeshBuilder:
             faces = faces[:, ::-1]
         self.add(vertices, faces, np.concatenate([labels, labels]))
 
-    def prism(self, footprint, z0: float, z1: float, cls: str, top: bool = True, bottom: bool = False) -> None:
+    def prism(
+        self, footprint, z0: float, z1: float, cls: str, top: bool = True, bottom: bool = False
+    ) -> None:
         """Vertical extrusion of a counter-clockwise polygon (convex for the caps)."""
         ring = np.asarray(footprint, float)
         n = len(ring)
-        vertices = np.vstack([np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)])])
+        vertices = np.vstack(
+            [np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)])]
+        )
         k = np.arange(n)
         nxt = (k + 1) % n
         faces = [np.column_stack([k, nxt, nxt + n]), np.column_stack([k, nxt + n, k + n])]
@@ -64,7 +76,9 @@ class MeshBuilder:
             faces.append(np.column_stack([np.zeros(n - 2, int), fan + 1, fan]))
         self.add(vertices, np.concatenate(faces), cls)
 
-    def box(self, xmin: float, ymin: float, xmax: float, ymax: float, z0: float, z1: float, cls: str, **kw) -> None:
+    def box(
+        self, xmin: float, ymin: float, xmax: float, ymax: float, z0: float, z1: float, cls: str, **kw
+    ) -> None:
         self.prism([(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)], z0, z1, cls, **kw)
 
     def wall(self, p0, p1, thickness: float, z0: float, z1: float, cls: str = "wall") -> None:
@@ -77,7 +91,9 @@ class MeshBuilder:
         normal = np.array([-along[1], along[0]]) / length * thickness / 2
         self.prism([p0 - normal, p1 - normal, p1 + normal, p0 + normal], z0, z1, cls)
 
-    def wall_with_openings(self, p0, p1, thickness: float, z0: float, z1: float, openings=(), lintel: float | None = None) -> None:
+    def wall_with_openings(
+        self, p0, p1, thickness: float, z0: float, z1: float, openings=(), lintel: float | None = None
+    ) -> None:
         """A wall along p0-p1 with gaps at (start, end) distances along it; a lintel above each gap
         from ``lintel`` to z1 when given."""
         p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
@@ -89,15 +105,25 @@ class MeshBuilder:
             if lintel is not None and lintel < z1:
                 self.wall(p0 + unit * start, p0 + unit * end, thickness, lintel, z1)
         cuts.append(length)
-        for a, b in zip(cuts[0::2], cuts[1::2]):
+        for a, b in zip(cuts[0::2], cuts[1::2], strict=True):
             if b - a > 1e-6:
                 self.wall(p0 + unit * a, p0 + unit * b, thickness, z0, z1)
 
-    def cylinder(self, x: float, y: float, radius: float, z0: float, z1: float, cls: str, sides: int = 8) -> None:
+    def cylinder(
+        self, x: float, y: float, radius: float, z0: float, z1: float, cls: str, sides: int = 8
+    ) -> None:
         angles = np.arange(sides) * 2 * np.pi / sides
         self.prism(np.column_stack([x + radius * np.cos(angles), y + radius * np.sin(angles)]), z0, z1, cls)
 
-    def tree(self, x: float, y: float, z: float, rng: np.random.Generator, crown_base: float = 2.0, size: float = 1.0) -> None:
+    def tree(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        rng: np.random.Generator,
+        crown_base: float = 2.0,
+        size: float = 1.0,
+    ) -> None:
         """Trunk (tree_trunk) up into a lumpy crown (vegetation) whose lowest point is above crown_base."""
         roughness = 0.15
         radius = size * rng.uniform(1.2, 2.0)
@@ -106,16 +132,23 @@ class MeshBuilder:
         self.cylinder(x, y, size * rng.uniform(0.15, 0.25), z - 0.1, centre, "tree_trunk")
         self.blob((x, y, centre), (radius, radius, tall), "vegetation", rng, roughness)
 
-    def blob(self, center, radii, cls: str, rng: np.random.Generator, roughness: float = 0.2, subdivisions: int = 1) -> None:
+    def blob(
+        self, center, radii, cls: str, rng: np.random.Generator, roughness: float = 0.2, subdivisions: int = 1
+    ) -> None:
         """A lumpy ellipsoid (rock, bush, tree crown)."""
-        sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
-        lumps = 1.0 + roughness * rng.uniform(-1, 1, size=(len(sphere.vertices), 1))
-        vertices = sphere.vertices * lumps * np.asarray(radii, float) + np.asarray(center, float)
-        self.add(vertices, sphere.faces, cls)
+        unit, faces = _icosphere(subdivisions)
+        lumps = 1.0 + roughness * rng.uniform(-1, 1, size=(len(unit), 1))
+        self.add(unit * lumps * np.asarray(radii, float) + np.asarray(center, float), faces, cls)
 
     def build(self, name: str, spawn, seed: int, meta: dict) -> World:
         vertices = np.concatenate(self._vertices)
         faces = np.concatenate(self._faces)
         mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
-        return World(name=name, mesh=mesh, face_class=np.concatenate(self._classes), spawn=tuple(map(float, spawn)), seed=seed, meta=meta)
-
+        return World(
+            name=name,
+            mesh=mesh,
+            face_class=np.concatenate(self._classes),
+            spawn=tuple(map(float, spawn)),
+            seed=seed,
+            meta=meta,
+        )

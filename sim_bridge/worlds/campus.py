@@ -31,7 +31,10 @@ def make_campus(seed: int = 0, plateau_height: float = 2.0, trees: int = 40, sig
         on_ramp = (x > RAMP_X0) & (x < PLATEAU_X) & (np.abs(np.asarray(y) - road_y) <= ROAD_HALF)
         return np.where(x >= PLATEAU_X, h, np.where(on_ramp, h * (x - RAMP_X0) / (PLATEAU_X - RAMP_X0), 0.0))
 
-    roads = [Rect(-HALF, road_y - ROAD_HALF, HALF, road_y + ROAD_HALF), Rect(road_x - ROAD_HALF, -HALF, road_x + ROAD_HALF, HALF)]
+    roads = [
+        Rect(-HALF, road_y - ROAD_HALF, HALF, road_y + ROAD_HALF),
+        Rect(road_x - ROAD_HALF, -HALF, road_x + ROAD_HALF, HALF),
+    ]
     blocks = _blocks(road_x, road_y)
     builder = MeshBuilder()
     buildings, paths = [], []
@@ -46,7 +49,9 @@ def make_campus(seed: int = 0, plateau_height: float = 2.0, trees: int = 40, sig
     paths = [p for p in paths if p is not None]
     _add_ground(builder, road_y, h, roads, paths, buildings, ground_z)
     _add_edges(builder, road_y, h)
-    keep_clear = roads + paths + [b.grown(2.0) for b in buildings] + [Rect(RAMP_X0 - 2, -HALF, PLATEAU_X + 2, HALF)]
+    keep_clear = (
+        roads + paths + [b.grown(2.0) for b in buildings] + [Rect(RAMP_X0 - 2, -HALF, PLATEAU_X + 2, HALF)]
+    )
     _scatter(builder, rng, trees, signs, keep_clear, roads + paths, ground_z)
     meta = {
         "classes": ["ground", "trail", "grass", "vegetation", "tree_trunk", "wall", "sign", "ceiling"],
@@ -79,7 +84,11 @@ def _place_building(block: Rect, road_y: float, rng) -> tuple[Rect, Rect | None]
     x0 = _snap(rng.uniform(block.x0 + 2, block.x1 - 2 - width))
     north = block.cy > road_y
     # leave room for the path between the building and the road
-    y0 = _snap(block.y0 + rng.uniform(4, max(4.5, block.h - depth - 2))) if north else _snap(block.y1 - rng.uniform(4, max(4.5, block.h - depth - 2)) - depth)
+    y0 = (
+        _snap(block.y0 + rng.uniform(4, max(4.5, block.h - depth - 2)))
+        if north
+        else _snap(block.y1 - rng.uniform(4, max(4.5, block.h - depth - 2)) - depth)
+    )
     footprint = Rect(x0, y0, x0 + width, y0 + depth)
     door_x = _snap(footprint.cx)
     if north:
@@ -103,7 +112,15 @@ def _lawn_path(block: Rect, footprint: Rect, road_y: float, rng) -> Rect | None:
 def _add_ground(builder: MeshBuilder, road_y: float, h: float, roads, paths, buildings, ground_z) -> None:
     edges = [r.x0 for r in roads + paths + buildings] + [r.x1 for r in roads + paths + buildings]
     xs = np.unique(np.concatenate([np.arange(-HALF, HALF + 1e-9, 2.0), edges, [RAMP_X0, PLATEAU_X]]))
-    ys = np.unique(np.concatenate([np.arange(-HALF, HALF + 1e-9, 2.0), [r.y0 for r in roads + paths + buildings], [r.y1 for r in roads + paths + buildings]]))
+    ys = np.unique(
+        np.concatenate(
+            [
+                np.arange(-HALF, HALF + 1e-9, 2.0),
+                [r.y0 for r in roads + paths + buildings],
+                [r.y1 for r in roads + paths + buildings],
+            ]
+        )
+    )
 
     def classify(cx, cy):
         ids = np.full(cx.shape, CLASS_ID["grass"], np.uint8)
@@ -113,7 +130,9 @@ def _add_ground(builder: MeshBuilder, road_y: float, h: float, roads, paths, bui
 
     ramp = Rect(RAMP_X0, road_y - ROAD_HALF, PLATEAU_X, road_y + ROAD_HALF)
     lower = xs[xs <= PLATEAU_X]
-    builder.grid(lower, ys, lambda x, y: np.zeros_like(x), classify, keep=lambda cx, cy: ~ramp.contains(cx, cy))
+    builder.grid(
+        lower, ys, lambda x, y: np.zeros_like(x), classify, keep=lambda cx, cy: ~ramp.contains(cx, cy)
+    )
     ramp_ys = ys[(ys >= ramp.y0) & (ys <= ramp.y1)]
     ramp_xs = lower[lower >= RAMP_X0]
     builder.grid(ramp_xs, ramp_ys, ground_z, classify)
@@ -152,7 +171,11 @@ def _scatter(builder: MeshBuilder, rng, trees: int, signs: int, keep_clear, walk
             break
         walk = walkways[int(rng.integers(len(walkways)))]
         x, y, yaw = walk.roadside_point(rng, offset=1.0)
-        if in_any(x, y, keep_clear) or max(abs(x), abs(y)) > HALF - 3 or any((x - px) ** 2 + (y - py) ** 2 < 4 for px, py in placed):
+        if (
+            in_any(x, y, keep_clear)
+            or max(abs(x), abs(y)) > HALF - 3
+            or any((x - px) ** 2 + (y - py) ** 2 < 4 for px, py in placed)
+        ):
             continue
         add_sign(builder, x, y, float(ground_z(x, y)), yaw)
         count += 1

@@ -39,7 +39,7 @@ class Rect:
     def contains(self, x, y):
         return (x > self.x0) & (x < self.x1) & (y > self.y0) & (y < self.y1)
 
-    def grown(self, d: float) -> "Rect":
+    def grown(self, d: float) -> Rect:
         return Rect(self.x0 - d, self.y0 - d, self.x1 + d, self.y1 + d)
 
     def as_list(self) -> list[float]:
@@ -84,7 +84,9 @@ def add_building(builder: MeshBuilder, fp: Rect, z: float, door_side: str, rng: 
         x = float(rng.choice(choices))
         span = fp.h - 2 * t
         gap = float(rng.uniform(0.5, span - 2.0))
-        builder.wall_with_openings((x, fp.y0 + t), (x, fp.y1 - t), 0.15, z0, z1, [(gap, gap + 1.5)], z + LINTEL)
+        builder.wall_with_openings(
+            (x, fp.y0 + t), (x, fp.y1 - t), 0.15, z0, z1, [(gap, gap + 1.5)], z + LINTEL
+        )
     builder.box(fp.x0, fp.y0, fp.x1, fp.y1, z + STOREY, z + STOREY + 0.2, "ceiling", bottom=True)
 
 

@@ -16,7 +16,14 @@ from sim_bridge.world import World
 from sim_bridge.worlds.builder import MeshBuilder
 
 
-def make_forest_trail(seed: int = 0, size: float = 150.0, trees: int = 160, rocks: int = 40, patches: int = 22, hills: float = 1.5) -> World:
+def make_forest_trail(
+    seed: int = 0,
+    size: float = 150.0,
+    trees: int = 160,
+    rocks: int = 40,
+    patches: int = 22,
+    hills: float = 1.5,
+) -> World:
     rng = np.random.default_rng(seed)
     half = size / 2
     height = _terrain(rng, hills)
@@ -38,9 +45,11 @@ def make_forest_trail(seed: int = 0, size: float = 150.0, trees: int = 160, rock
     occupied: list[tuple[float, float, float]] = []
     _scatter(builder, rng, trees, half, trail_clearance, height, occupied, 1.5, "tree")
     _scatter(builder, rng, rocks, half, trail_clearance, height, occupied, 0.8, "rock")
-    for (cx, cy), radius in zip(patch_centres, patch_radii):
+    for (cx, cy), radius in zip(patch_centres, patch_radii, strict=True):
         bushes = rng.uniform(-radius, radius, size=(int(rng.integers(5, 14)), 2)) + (cx, cy)
-        _scatter(builder, rng, len(bushes), half, trail_clearance, height, occupied, 0.8, "bush", candidates=bushes)
+        _scatter(
+            builder, rng, len(bushes), half, trail_clearance, height, occupied, 0.8, "bush", candidates=bushes
+        )
     start = int(np.argmin(np.linalg.norm(centre, axis=1)))
     step = centre[min(start + 1, len(centre) - 1)] - centre[max(start - 1, 0)]
     meta = {
@@ -81,7 +90,11 @@ def _trail_network(rng: np.random.Generator, half: float) -> list[tuple[np.ndarr
         for j in range(i + 1, len(nodes)):
             graph.add_edge(i, j, weight=float(np.linalg.norm(nodes[i] - nodes[j])))
     tree = nx.minimum_spanning_tree(graph)
-    extra = sorted((d["weight"], a, b) for a, b, d in graph.edges(data=True) if not tree.has_edge(a, b) and a < 9 and b < 9)
+    extra = sorted(
+        (d["weight"], a, b)
+        for a, b, d in graph.edges(data=True)
+        if not tree.has_edge(a, b) and a < 9 and b < 9
+    )
     edges = list(tree.edges()) + [(a, b) for _, a, b in extra[:2]]
     return [(_winding(rng, nodes[a], nodes[b], half), float(rng.uniform(1.5, 2.5))) for a, b in edges]
 
@@ -131,7 +144,9 @@ def _add_ground(builder, half, trails, trail_clearance, height, in_patch) -> Non
     for points, width in trails:
         pts = points[::2]
         tangent = np.gradient(pts, axis=0)
-        normal = np.column_stack([-tangent[:, 1], tangent[:, 0]]) / np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+        normal = np.column_stack([-tangent[:, 1], tangent[:, 0]]) / np.maximum(
+            np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9
+        )
         rims += [pts, pts + normal * width / 2, pts - normal * width / 2]
     rim = np.concatenate(rims + [in_patch.rims()])
     rim = rim[(np.abs(rim) < half - 0.3).all(axis=1)]
@@ -147,26 +162,45 @@ def _add_ground(builder, half, trails, trail_clearance, height, in_patch) -> Non
     builder.add(np.column_stack([xy, height(xy[:, 0], xy[:, 1])]), triangles, labels)
 
 
-def _scatter(builder, rng, count, half, trail_clearance, height, occupied, margin, kind, candidates=None) -> None:
+def _scatter(
+    builder, rng, count, half, trail_clearance, height, occupied, margin, kind, candidates=None
+) -> None:
     """Place ``count`` objects clear of the trails (by ``margin``) and of each other."""
     placed, tries = 0, 0
     while placed < count and tries < count * 40:
         tries += 1
-        x, y = candidates[tries - 1] if candidates is not None and tries <= len(candidates) else rng.uniform(-half + 2, half - 2, 2)
+        x, y = (
+            candidates[tries - 1]
+            if candidates is not None and tries <= len(candidates)
+            else rng.uniform(-half + 2, half - 2, 2)
+        )
         if candidates is not None and tries > len(candidates):
             break
         radius = {"tree": 0.4, "rock": 1.3, "bush": 1.0}[kind]
         if abs(x) > half - 2 or abs(y) > half - 2 or trail_clearance(np.array([[x, y]]))[0] < margin + radius:
             continue
-        if any((x - ox) ** 2 + (y - oy) ** 2 < (radius + r + 0.8) ** 2 for ox, oy, r in occupied):
-            continue
+        if occupied:
+            others = np.asarray(occupied)
+            if (np.hypot(others[:, 0] - x, others[:, 1] - y) < radius + others[:, 2] + 0.8).any():
+                continue
         z = float(height(x, y))
         if kind == "tree":
-            builder.tree(x, y, z, rng, crown_base=float(rng.uniform(2.2, 3.5)), size=float(rng.uniform(1.0, 1.4)))
+            builder.tree(
+                x, y, z, rng, crown_base=float(rng.uniform(2.2, 3.5)), size=float(rng.uniform(1.0, 1.4))
+            )
         elif kind == "rock":
             r = rng.uniform(0.5, 1.3)
-            builder.blob((x, y, z), (r, rng.uniform(0.5, 1.3), rng.uniform(0.4, 0.9)), "rock", rng, roughness=0.25)
+            builder.blob(
+                (x, y, z), (r, rng.uniform(0.5, 1.3), rng.uniform(0.4, 0.9)), "rock", rng, roughness=0.25
+            )
         else:
-            builder.blob((x, y, z + 0.1), (rng.uniform(0.6, 1.1), rng.uniform(0.6, 1.1), rng.uniform(0.4, 0.8)), "vegetation", rng, roughness=0.3, subdivisions=0)
+            builder.blob(
+                (x, y, z + 0.1),
+                (rng.uniform(0.6, 1.1), rng.uniform(0.6, 1.1), rng.uniform(0.4, 0.8)),
+                "vegetation",
+                rng,
+                roughness=0.3,
+                subdivisions=0,
+            )
         occupied.append((x, y, radius))
         placed += 1

@@ -34,7 +34,13 @@ def make_indoor(
     ys = np.unique(np.concatenate([np.arange(-half_y, half_y + 1e-9, 1.0), [half_y]]))
     builder.grid(xs, ys, lambda x, y: np.zeros_like(x), floor_ids)
     ceiling_ids = lambda cx, cy: np.full(cx.shape, CLASS_ID["ceiling"], np.uint8)  # noqa: E731
-    builder.grid(np.unique(np.append(xs[:: max(1, len(xs) // 8)], half_x)), [-half_y, 0.0, half_y], lambda x, y: np.full_like(x, height), ceiling_ids, down=True)
+    builder.grid(
+        np.unique(np.append(xs[:: max(1, len(xs) // 8)], half_x)),
+        [-half_y, 0.0, half_y],
+        lambda x, y: np.full_like(x, height),
+        ceiling_ids,
+        down=True,
+    )
     # outer walls, their inner faces on the floor's edge; walls poke through the ceiling so that
     # a top-down view sees them
     t = WALL_T
@@ -57,7 +63,10 @@ def make_indoor(
         "classes": ["ground", "wall", "door", "ceiling"],
         "region": [-half_x, -half_y, half_x, half_y],
         "height": height,
-        "corridors": [[-half_x, -half_c, half_x, half_c], [cross_x - half_c, -half_y, cross_x + half_c, half_y]],
+        "corridors": [
+            [-half_x, -half_c, half_x, half_c],
+            [cross_x - half_c, -half_y, cross_x + half_c, half_y],
+        ],
         "rooms": rooms,
         "doors": doors,
     }
@@ -77,12 +86,16 @@ def _add_rooms(builder, rng, bounds, side, half_c, half_y, height, closed_share,
     """Rooms on one side (side = +1 north, -1 south) of a corridor segment."""
     rooms = []
     y_wall = side * half_c
-    for k, (x0, x1) in enumerate(zip(bounds[:-1], bounds[1:])):
+    for k, (x0, x1) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
         start = float(rng.uniform(0.4, x1 - x0 - DOOR_W - 0.4))
         closed = bool(rng.random() < closed_share)
-        builder.wall_with_openings((x0, y_wall), (x1, y_wall), WALL_T, 0.0, height, [(start, start + DOOR_W)], DOOR_H)
+        builder.wall_with_openings(
+            (x0, y_wall), (x1, y_wall), WALL_T, 0.0, height, [(start, start + DOOR_W)], DOOR_H
+        )
         if closed:
-            builder.wall((x0 + start, y_wall), (x0 + start + DOOR_W, y_wall), 0.05, 0.0, DOOR_H - 0.05, "door")
+            builder.wall(
+                (x0 + start, y_wall), (x0 + start + DOOR_W, y_wall), 0.05, 0.0, DOOR_H - 0.05, "door"
+            )
         doors.append([x0 + start + DOOR_W / 2, y_wall, float(closed)])
         if k > 0:  # the wall shared with the previous room, sometimes with a doorway
             gaps = []

@@ -52,7 +52,14 @@ def make_mine(
     builder.grid(lines, lines, floor_z, classify, keep=lambda cx, cy: ~in_pillar(cx, cy))
     coarse = np.unique(np.concatenate([[-half, half], starts, starts + pillar]))
     ceiling_ids = lambda cx, cy: np.full(cx.shape, CLASS_ID["ceiling"], np.uint8)  # noqa: E731
-    builder.grid(coarse, coarse, lambda x, y: np.full_like(x, ceiling), ceiling_ids, keep=lambda cx, cy: ~in_pillar(cx, cy), down=True)
+    builder.grid(
+        coarse,
+        coarse,
+        lambda x, y: np.full_like(x, ceiling),
+        ceiling_ids,
+        keep=lambda cx, cy: ~in_pillar(cx, cy),
+        down=True,
+    )
     for x0, y0, x1, y1 in pillar_rects:
         builder.box(x0, y0, x1, y1, -0.3, ceiling, "wall")
     rib = 1.0

@@ -29,7 +29,9 @@ class Raster:
 
 
 def top_down(world: World, resolution: float | None = None, bounds=None, max_cells: int = 400_000) -> Raster:
-    (x0, y0), (x1, y1) = (world.bounds[0, :2], world.bounds[1, :2]) if bounds is None else (bounds[:2], bounds[2:])
+    (x0, y0), (x1, y1) = (
+        (world.bounds[0, :2], world.bounds[1, :2]) if bounds is None else (bounds[:2], bounds[2:])
+    )
     if resolution is None:
         resolution = max(0.1, float(np.sqrt((x1 - x0) * (y1 - y0) / max_cells)))
     xs = np.arange(x0 + resolution / 2, x1, resolution)
@@ -85,7 +87,12 @@ def pick_spawn(world: World, raster: Raster, want_clearance: float = 1.5):
     yaw = _open_heading(world, x, y, float(raster.z[i, j]))
     ci, cj = np.nonzero(component)
     half = raster.resolution / 2
-    region = [float(raster.xs[ci.min()] - half), float(raster.ys[cj.min()] - half), float(raster.xs[ci.max()] + half), float(raster.ys[cj.max()] + half)]
+    region = [
+        float(raster.xs[ci.min()] - half),
+        float(raster.ys[cj.min()] - half),
+        float(raster.xs[ci.max()] + half),
+        float(raster.ys[cj.max()] + half),
+    ]
     return (x, y, yaw), region
 
 

@@ -8,7 +8,7 @@ def test_incremental_matrix_equals_full_recomputation(rng):
     matrix = DistanceMatrix(capacity=8)  # small on purpose: it must grow when asked for more
     live: dict[int, np.ndarray] = {}
     matrix.set_robot(rng.uniform(-10, 10, 3))
-    for step in range(300):
+    for _ in range(300):
         action = rng.uniform()
         if action < 0.55 or not live:
             point = rng.uniform(-50, 50, 3)

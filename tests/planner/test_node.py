@@ -1,7 +1,16 @@
 import numpy as np
 import pytest
 
-from schemas import ExploredUpdate, Header, Odometry, Pose, TabooList, ValidatedWaypoints, Vector3, WaypointEvent
+from schemas import (
+    ExploredUpdate,
+    Header,
+    Odometry,
+    Pose,
+    TabooList,
+    ValidatedWaypoints,
+    Vector3,
+    WaypointEvent,
+)
 from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
 from services.planner.config import PlannerConfig
 from services.planner.node import PlannerNode
@@ -160,3 +169,17 @@ def test_unreadable_state_starts_empty(tmp_path):
     d.waypoints(1.0, [[3, 0, 0]])
     assert d.plans[-1].ids.tolist() == [0]
     assert not (tmp_path / "planner.npz.tmp").exists()
+
+
+def test_lowering_the_bound_at_run_time_drops_and_replans(tmp_path):
+    from schemas import ConfigUpdate
+    from schemas.keys import CONFIG
+
+    d = Driver(tmp_path)
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, [[k * 3.0, 0, 0] for k in range(1, 7)])
+    head = int(d.plans[-1].ids[0])
+    d.bus.publish(CONFIG, ConfigUpdate(service="planner", values={"max_nodes": 3}), service="planner")
+    d.hub.drain()
+    assert d.node.counters["config_applied"] == 1
+    assert len(d.plans[-1].ids) == 3 and head in d.plans[-1].ids.tolist()

@@ -28,7 +28,7 @@ def test_taboo_cube_and_expiry():
 
 
 def planner_with(points) -> Planner:
-    planner = Planner(PlannerParams(time_limit_ms=20, merge_radius=0))
+    planner = Planner(PlannerParams(solution_limit=20, merge_radius=0))
     planner.set_robot(np.zeros(3))
     planner.add_waypoints(np.array(points, dtype=float), np.ones(len(points)), stamp=1.0)
     planner.solve()

@@ -5,7 +5,7 @@ from services.planner.core import Planner, PlannerParams
 from services.planner.tsp import SolverSettings, cheapest_insertion, route_cost, solve_path
 from tests.planner.conftest import brute_force
 
-FAST = SolverSettings(time_limit_ms=30)
+FAST = SolverSettings(solution_limit=50)  # deterministic: a busy CPU cannot change the answer
 
 
 def random_cost(rng, n: int, ending: str) -> np.ndarray:
@@ -35,7 +35,7 @@ def test_solver_matches_brute_force(rng, n, ending):
 def test_planner_plan_is_optimal_in_metres(rng, return_to):
     """Open path from the robot (zero return), or with the return cost to a start position."""
     for n in (5, 7, 9):
-        planner = Planner(PlannerParams(time_limit_ms=30, merge_radius=0, return_to=return_to))
+        planner = Planner(PlannerParams(solution_limit=50, merge_radius=0, return_to=return_to))
         planner.set_robot(np.array([10.0, -5.0, 0.0]))  # becomes the mission start
         planner.set_robot(rng.uniform(-50, 50, size=3))
         points = rng.uniform(-50, 50, size=(n, 3))
@@ -81,3 +81,12 @@ def test_tiny_instances_need_no_search():
     assert solve_path(np.zeros((1, 1), dtype=int), FAST).order.tolist() == []
     cost = np.array([[0, 5, 1], [0, 0, 1], [0, 1, 0]])
     assert solve_path(cost, FAST).order.tolist() == [2, 1]
+
+
+def test_a_starved_budget_still_returns_a_valid_route(rng):
+    cost = random_cost(rng, 150, "open")
+    initial = list(rng.permutation(np.arange(1, 151)))
+    for start in (None, initial):
+        route = solve_path(cost, SolverSettings(time_limit_ms=0.01), start)
+        assert sorted(route.order.tolist()) == list(range(1, 151))
+        assert route.cost == route_cost(cost, route.order)

@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 
 from services.planner import cli
-from services.planner.tsplib import TsplibError, parse_instance, read_instance, read_optima, read_tour, tour_length
+from services.planner.tsplib import (
+    TsplibError,
+    parse_instance,
+    read_instance,
+    read_optima,
+    read_tour,
+    tour_length,
+)
 from tests.planner.conftest import TSPLIB
 
 LAST_LINE = re.compile(r"^length=(\d+) time_ms=(\d+\.\d) nodes=(\d+) closed=(true|false)$")
@@ -53,12 +60,20 @@ def test_malformed_files_get_a_clear_error(text, message):
 
 
 def test_cli_solves_eil51_near_the_optimum(capsys):
-    assert cli.main(["solve", str(TSPLIB / "eil51.tsp"), "--closed", "--time-limit-ms", "50"]) == 0
+    # a solution budget, not the wall clock, so that a busy test machine gets the same answer
+    assert cli.main(["solve", str(TSPLIB / "eil51.tsp"), "--closed", "--solution-limit", "30"]) == 0
     match = LAST_LINE.match(capsys.readouterr().out.splitlines()[-1])
     assert match, "the last line keeps its stable form"
     length, _, nodes, closed = match.groups()
     assert nodes == "51" and closed == "true"
     assert 426 <= int(length) <= 426 * 1.05
+
+
+def test_cli_time_limited_run_keeps_the_last_line(capsys):
+    assert cli.main(["solve", str(TSPLIB / "eil51.tsp"), "--closed", "--time-limit-ms", "50"]) == 0
+    length, time_ms, nodes, closed = LAST_LINE.match(capsys.readouterr().out.splitlines()[-1]).groups()
+    assert nodes == "51" and closed == "true" and float(time_ms) > 0
+    assert 426 <= int(length) <= 426 * 1.3  # even a starved CPU returns at least the insertion tour
 
 
 def test_cli_open_path_and_tour(capsys, tmp_path):

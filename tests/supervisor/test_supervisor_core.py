@@ -198,6 +198,15 @@ def test_explored_updates_are_incremental_with_a_periodic_full_set():
     assert [(u.voxels.tolist(), u.total) for u in sup.take().explored] == [([[8, 0, -1]], 3)]
 
 
+def test_no_goal_before_the_robot_position_is_known():
+    sup = Supervisor(SupervisorConfig())
+    sup.observe_plan(plan([10, 0, 0]))
+    assert sup.state is State.STARTING and sup.counters["plans_before_odometry"] == 1
+    sup.observe_odom(0.5, np.zeros(3))
+    sup.observe_plan(plan([10, 0, 0]))
+    assert sup.state is State.NAVIGATING
+
+
 def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
     sup = make()
     sup.observe_plan(plan([10, 0, 0]))

@@ -1,8 +1,17 @@
 import numpy as np
 from validator_scenes import flat, with_box
 
-from schemas import ExploredUpdate, Header, Odometry, PointCloud, Pose, TabooList, WaypointCandidates
-from schemas.keys import CANDIDATES, EXPLORED, ODOM, REGISTERED_SCAN, TABOO, WAYPOINTS
+from schemas import (
+    ConfigUpdate,
+    ExploredUpdate,
+    Header,
+    Odometry,
+    PointCloud,
+    Pose,
+    TabooList,
+    WaypointCandidates,
+)
+from schemas.keys import CANDIDATES, CONFIG, EXPLORED, ODOM, REGISTERED_SCAN, TABOO, WAYPOINTS
 from services.validator.config import ValidatorConfig
 from services.validator.node import ValidatorNode
 from sge.bus import MemoryHub
@@ -88,10 +97,8 @@ def test_node_asks_for_the_taboo_list_and_explored_set_on_start():
 
 
 def test_config_update_over_the_bus_changes_the_boundary():
-    from schemas import ConfigUpdate
-    from schemas.keys import CONFIG
-
     h = Harness()
-    h.io.publish(CONFIG, ConfigUpdate(service="validator", values={"boundary": {"box": [0, 0, -1, 1, 1, 1]}}), service="validator")
+    update = ConfigUpdate(service="validator", values={"boundary": {"box": [0, 0, -1, 1, 1, 1]}})
+    h.io.publish(CONFIG, update, service="validator")
     h.send(CANDIDATES, candidates([[5.0, 0.0, 0.0]], stamp=1.0))
     assert h.out[0].rejected == {"boundary": 1}

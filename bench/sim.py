@@ -1,0 +1,136 @@
+"""``sge bench sim``: per world, the cost of one LiDAR scan, one RGB-D frame and one vehicle/navigation
+step, the real-time factor they allow with LiDAR and camera at 5 Hz on one core, and a measured run.
+
+Reference side by side: the same LiDAR scan through trimesh's ray API (the World's first raycast).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from schemas import NavGoal, Vector3
+from sim_bridge.config import SimConfig
+from sim_bridge.metrics import _spawn_xyz, reachable_cells
+from sim_bridge.sensors import base_matrix
+from sim_bridge.sim import Simulator
+
+DEFAULT_WORLDS = ("box", "campus", "forest_trail", "mine", "indoor")
+
+
+def _p50(samples: list[float]) -> float:
+    return float(np.median(samples)) * 1e3
+
+
+def _timed(fn, *args) -> float:
+    start = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - start
+
+
+def _reference_scan(world, sim: Simulator, pose: np.ndarray) -> None:
+    import trimesh
+
+    if not hasattr(world, "_bench_reference"):
+        world._bench_reference = trimesh.ray.ray_pyembree.RayMeshIntersector(world.mesh)
+    world_T_lidar = pose @ sim.lidar.mount.matrix()
+    dirs = sim.lidar.dirs.astype(np.float64) @ world_T_lidar[:3, :3].T
+    origins = np.broadcast_to(world_T_lidar[:3, 3], dirs.shape)
+    world._bench_reference.intersects_location(origins, dirs, multiple_hits=False)
+
+
+def component_costs(sim: Simulator, poses: np.ndarray) -> dict[str, float]:
+    world, rng = sim.world, np.random.default_rng(0)
+    mats = [base_matrix(*p) for p in poses]
+    sim.lidar.scan(world, mats[0], rng), sim.camera.render(world, mats[0], rng)  # build the BVH, warm caches
+    lidar = [_timed(sim.lidar.scan, world, m, rng) for m in mats]
+    reference = [_timed(_reference_scan, world, sim, m) for m in mats[: max(3, len(mats) // 3)]]
+    camera = [_timed(sim.camera.render, world, m, rng) for m in mats]
+    scans = [sim.lidar.scan(world, m, rng).world for m in mats]
+    grid_update = [_timed(sim.nav.add_scan, s, sim.vehicle.state) for s in scans]
+    start = sim.vehicle.state
+    replan = [_timed(sim.nav.grid.plan, (start.x, start.y), p[:2], 0.75) for p in poses]
+    return {"lidar_ms": _p50(lidar), "lidar_trimesh_ms": _p50(reference), "camera_ms": _p50(camera),
+            "grid_update_ms": _p50(grid_update), "replan_ms": _p50(replan)}
+
+
+def measured_run(sim: Simulator, places: np.ndarray, seconds: float, rng: np.random.Generator) -> dict[str, float]:
+    """Drive to random reachable goals for ``seconds`` of sim time: wall time per physics step and in all."""
+    step_s, goals, started, goal_id = [], 0, time.perf_counter(), 0
+    while sim.time < seconds:
+        if sim.nav.goal is None:
+            st = sim.vehicle.state
+            d = np.hypot(places[:, 0] - st.x, places[:, 1] - st.y)
+            pick = places[rng.choice(np.nonzero((d > 6) & (d < 18))[0])] if ((d > 6) & (d < 18)).any() else places[0]
+            goal_id += 1
+            goals += 1
+            sim.on_goal(NavGoal(goal_id=goal_id, position=Vector3(x=pick[0], y=pick[1], z=pick[2])))
+        lidar_due, camera_due = sim._lidar_due.next, sim._camera_due.next
+        t0 = time.perf_counter()
+        sim.step()
+        if sim.time + 1e-9 < min(lidar_due, camera_due):  # a step without a sensor: vehicle + navigation
+            step_s.append(time.perf_counter() - t0)
+    wall = time.perf_counter() - started
+    return {"step_ms": _p50(step_s), "run_sim_s": sim.time, "run_wall_s": wall, "measured_rtf": sim.time / wall,
+            "goals": goals, "distance_m": sim.metrics.distance}
+
+
+def bench_world(name: str, seconds: float, n_poses: int, seed: int) -> dict:
+    from sim_bridge.worlds import make_world
+
+    t0 = time.perf_counter()
+    world = make_world(name, seed)
+    build_s = time.perf_counter() - t0
+    config = SimConfig(world=name, seed=seed, explorable_volume=False, results_dir=f"results/bench/sim_{name}")
+    sim = Simulator(config, world)
+    places = reachable_cells(world, _spawn_xyz(world), config.vehicle)
+    rng = np.random.default_rng(seed)
+    pick = places[rng.integers(0, len(places), n_poses)]
+    poses = np.column_stack([pick, rng.uniform(-np.pi, np.pi, n_poses)])
+    costs = component_costs(sim, poses)
+    sim = Simulator(config, world)
+    run = measured_run(sim, places, seconds, rng)
+    c = config
+    per_sim_second = (c.lidar.rate_hz * (costs["lidar_ms"] + costs["grid_update_ms"]) + c.camera.rate_hz * costs["camera_ms"]
+                      + run["step_ms"] / c.physics_dt + costs["replan_ms"] / c.nav.replan_period_s)
+    return {"world": name, "faces": len(world.mesh.faces), "build_s": build_s, "lidar_rays": sim.lidar.rays,
+            **costs, **run, "budget_ms_per_sim_s": per_sim_second, "estimated_rtf": 1e3 / per_sim_second}
+
+
+def _print(rows: list[dict]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="sim_bridge cost per world (p50, one process)")
+    columns = [("world", "world", "{}"), ("faces", "faces", "{:,}"), ("lidar ms", "lidar_ms", "{:.2f}"),
+               ("trimesh ms", "lidar_trimesh_ms", "{:.2f}"), ("x", "lidar_speedup", "{:.1f}"),
+               ("rgb-d ms", "camera_ms", "{:.2f}"), ("step ms", "step_ms", "{:.3f}"), ("map ms", "grid_update_ms", "{:.2f}"),
+               ("replan ms", "replan_ms", "{:.2f}"), ("est. RTF", "estimated_rtf", "{:.1f}"), ("run RTF", "measured_rtf", "{:.1f}")]
+    for title, *_ in columns:
+        table.add_column(title, justify="right")
+    for row in rows:
+        row["lidar_speedup"] = row["lidar_trimesh_ms"] / row["lidar_ms"]
+        table.add_row(*(fmt.format(row[key]) for _, key, fmt in columns))
+    Console().print(table)
+    print("est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 20 Hz x step + 1 Hz x replan); "
+          "run RTF = sim time / wall time of a run to random goals; goal >= 10")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="sge bench sim", description=__doc__.splitlines()[0])
+    p.add_argument("--worlds", nargs="+", default=list(DEFAULT_WORLDS))
+    p.add_argument("--seconds", type=float, default=20.0, help="sim time of the measured run per world")
+    p.add_argument("--poses", type=int, default=15, help="random drivable poses for the component costs")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=Path("results/bench/sim.json"))
+    args = p.parse_args(argv)
+    rows = [bench_world(name, args.seconds, args.poses, args.seed) for name in args.worlds]
+    _print(rows)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(rows, indent=2))
+    print(f"wrote {args.out}")
+    return 0

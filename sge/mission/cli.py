@@ -1,0 +1,124 @@
+"""``sge run``: a full mission, every service its own process over Zenoh, with live progress and results."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from sge import launch_config as topo
+from sge.bus.session import ZenohSettings
+from sge.launcher import Launcher
+from sge.mission.config import MissionConfig
+from sge.mission.latency import LatencyProbe
+from sge.mission.live import ProgressView
+from sge.mission.monitor import Monitor
+from sge.mission.report import write_results
+from sge.mission.variants import ABLATIONS, service_overrides, services
+from sge.settings import deep_merge
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="sge run", description="run a full SGE exploration mission in the simulator")
+    p.add_argument("--world", default="campus", help="generator name (campus, forest_trail, mine, indoor, box) or a mesh file")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--planner", choices=["sge", "sge_uniform", "frontier"], default="sge")
+    p.add_argument("--ablation", action="append", default=[], choices=sorted(ABLATIONS))
+    p.add_argument("--budget", type=float, default=1800.0, help="sim seconds before the mission is stopped")
+    p.add_argument("--rtf", type=float, default=4.0, help="real-time factor the simulator runs at")
+    p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
+    p.add_argument("--robot", default="robot")
+    p.add_argument("--verbose", action="store_true", help="echo every service's log lines here")
+    return p.parse_args(argv)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
+    """One YAML per service: the deploy/config file, this mission's values, and this run's bus and folders."""
+    out.mkdir(parents=True, exist_ok=True)
+    overrides = service_overrides(mission)
+    for name in services(mission):
+        base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
+        base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
+        run = {"robot": mission.robot, "zenoh": {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}}
+        from sge.mission.memory import service_classes
+        from sge.services import SERVICES
+
+        config_cls, _ = service_classes(SERVICES[name].module)
+        if "state_dir" in config_cls.model_fields:
+            run["state_dir"] = str(mission.results_dir / "state" / name)
+        if name == "sim_bridge":
+            run["results_dir"] = str(mission.results_dir / "sim")
+        values = deep_merge(deep_merge(base or {}, overrides.get(name, {})), run)
+        config_cls.load(None, **values)  # fail here, with the reason, rather than in a child process
+        (out / f"{name}.yaml").write_text(yaml.safe_dump(values, sort_keys=False))
+
+
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
+    mission = MissionConfig(world=args.world, seed=args.seed, planner=args.planner, ablations=args.ablation,
+                            budget_s=args.budget, real_time_factor=args.rtf, results_dir=args.results, robot=args.robot)
+    out = mission.results_dir
+    out.mkdir(parents=True, exist_ok=True)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    write_configs(mission, out / "config", endpoint)
+    log_file = open(out / "services.log", "w")
+
+    def sink(line: str) -> None:
+        log_file.write(line + "\n")
+        log_file.flush()
+        if args.verbose or line.startswith("[launch]"):
+            print(line, file=sys.stderr, flush=True)
+
+    specs = topo.topology(list(services(mission)), out / "config", topo.REPO / topo.NATIVE_ZENOH_DIR, endpoint)
+    launcher = Launcher(specs, sink=sink)
+    stop = {"signal": None}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _f: stop.update(signal=signal.Signals(signum).name))
+    launcher.start()
+
+    from sge.bus.zenoh_bus import ZenohBus
+
+    bus = ZenohBus(mission.robot, ZenohSettings(mode="peer", connect=[endpoint], listen=["tcp/127.0.0.1:0"]))
+    monitor, probe = Monitor(bus), LatencyProbe(bus)
+    wall_limit = time.monotonic() + mission.budget_s / mission.real_time_factor * 2 + 120
+    reason = ""
+    try:
+        with ProgressView(f"{mission.label} on {mission.world} (seed {mission.seed})") as view:
+            while not reason:
+                bus.spin(lambda: False, max_seconds=0.5)
+                view.update(monitor.record)
+                if not launcher.poll():
+                    reason = f"service {launcher.failed} failed for good" if launcher.failed else "all services exited"
+                elif monitor.complete:
+                    reason = "complete: " + monitor.record.progress.reason
+                elif monitor.record.sim_time >= mission.budget_s:
+                    reason = f"time budget of {mission.budget_s:.0f} s sim reached"
+                elif stop["signal"]:
+                    reason = f"stopped by {stop['signal']}"
+                elif time.monotonic() > wall_limit:
+                    reason = "wall-clock limit reached (simulator slower than asked)"
+    finally:
+        launcher.stop()
+        bus.spin(lambda: False, max_seconds=0.3)
+        bus.close()
+        log_file.close()
+    latency = probe.report()
+    result = write_results(out, mission, monitor.record, {"end": reason, "latency": latency, "transport": "zenoh"})
+    print(json.dumps({k: result[k] for k in ("explored_volume", "coverage", "distance", "time", "stuck_events")}))
+    print(f"mission ended: {reason}; results in {out}", file=sys.stderr)
+    if launcher.failed:
+        print(f"sge run: {launcher.failed} failed for good; see {out / 'services.log'}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,146 @@
+"""docker-compose.yml, the GPU compose file, the Dockerfile and the Zenoh configs, checked without a Docker engine.
+
+The launcher and compose describe the same processes with the same commands: both come from
+sge/services.py through sge/launch_config.py, and these tests fail when the files drift from it.
+"""
+
+import importlib
+import re
+
+import pytest
+import yaml
+import zenoh
+
+from sge import launch_config as lc
+from sge.services import SERVICES
+from sge.settings import ServiceSettings
+
+COMPOSE = yaml.safe_load((lc.REPO / "docker-compose.yml").read_text())["services"]
+GPU_COMPOSE = yaml.safe_load((lc.REPO / "deploy/docker-compose.gpu.yml").read_text())["services"]
+ALL = [(f"compose:{name}", svc) for name, svc in COMPOSE.items()] + [(f"gpu:{n}", s) for n, s in GPU_COMPOSE.items()]
+
+
+def process_of(svc: dict):
+    return lc.spec(svc["labels"]["sge.service"])
+
+
+def container_paths(argv: list[str]) -> list[str]:
+    return [a for a in argv if a.startswith(lc.CONTAINER_CONFIG_DIR)]
+
+
+def test_compose_runs_every_service_of_the_table_and_a_router():
+    names = {svc["labels"]["sge.service"] for svc in COMPOSE.values()}
+    assert names == set(SERVICES) | set(lc.EXTRAS)
+    assert set(SERVICES) <= set(COMPOSE)
+
+
+@pytest.mark.parametrize("name,svc", ALL, ids=[n for n, _ in ALL])
+def test_compose_command_is_the_launchers_argv(name, svc):
+    spec = process_of(svc)
+    [native] = [p.argv for p in lc.topology([spec.name]) if p.name == spec.name]
+    assert svc["command"] == lc.to_container(list(native)) == lc.container_command(spec)
+
+
+@pytest.mark.parametrize("name,svc", ALL, ids=[n for n, _ in ALL])
+def test_commands_are_our_entry_points_and_their_files_exist(name, svc):
+    health = svc["healthcheck"]["test"]
+    assert health[0] == "CMD" and health[1:] == lc.healthcheck_command(process_of(svc))
+    for argv in (svc["command"], health[1:]):
+        assert argv[:2] == ["python", "-m"]
+        assert lc.has_entry_point(argv[2]), f"{name}: {argv[2]} is not an entry point of this repository"
+        for path in container_paths(argv):
+            assert lc.to_native_path(path).is_file(), f"{name}: {path} has no file in the repository"
+
+
+def test_one_image_core_services_without_profile_and_the_profiles():
+    assert {(svc["image"], svc["build"]["dockerfile"]) for svc in COMPOSE.values()} == {("sge:latest", "deploy/Dockerfile")}
+    for name, svc in COMPOSE.items():
+        spec = process_of(svc)
+        expected = ["gpu"] if name == "segmentation-gpu" else [spec.profile] if spec.profile else None
+        assert svc.get("profiles") == expected, name
+    assert {p for svc in COMPOSE.values() for p in svc.get("profiles", [])} == {"sim", "viz", "gpu"}
+    gpu = COMPOSE["segmentation-gpu"]["deploy"]["resources"]["reservations"]["devices"][0]
+    assert gpu["driver"] == "nvidia" and "gpu" in gpu["capabilities"]
+
+
+def test_services_are_clients_of_the_router():
+    router = COMPOSE["router"]
+    assert router["ports"] == [f"{lc.ROUTER_PORT}:{lc.ROUTER_PORT}"] and "depends_on" not in router
+    for name, svc in COMPOSE.items():
+        if name != "router":
+            assert svc["environment"] == lc.client_env(process_of(svc)), name
+            assert svc["depends_on"] == {"router": {"condition": "service_healthy"}}, name
+
+
+def test_dockerfile_builds_one_image_with_the_config_mapping():
+    text = (lc.REPO / "deploy/Dockerfile").read_text()
+    assert re.search(r"^FROM python:3\.11-slim$", text, re.M)
+    assert re.search(r"^RUN pip install \.", text, re.M) and "torch" not in text
+    assert f"COPY {lc.NATIVE_CONFIG_DIR} {lc.CONTAINER_CONFIG_DIR}\n" in text
+    assert f"COPY {lc.NATIVE_ZENOH_DIR} {lc.CONTAINER_ZENOH_DIR}\n" in text
+
+
+def test_gpu_box_runs_segmentation_alone_over_mutual_tls():
+    [(name, svc)] = GPU_COMPOSE.items()
+    assert name == "segmentation" and svc["labels"]["sge.service"] == "segmentation"
+    env = svc["environment"]
+    assert env["SGE_SEGMENTATION_ZENOH__MODE"] == "client" and "tls/" in env["SGE_SEGMENTATION_ZENOH__CONNECT"]
+    tls_paths = [v for k, v in env.items() if "__TLS__" in k and v.startswith("/")]
+    assert len(tls_paths) == 3 and all(p.startswith("/etc/sge/tls/") for p in tls_paths)
+    assert "./tls:/etc/sge/tls:ro" in svc["volumes"]
+    assert not list((lc.REPO / "deploy/tls").glob("*.pem")), "certificates must not be in the repository"
+
+
+def expand(value: str) -> str:
+    """Compose's ${VAR:-default} with no such variable set."""
+    return re.sub(r"\$\{[A-Z_]+:-([^}]*)\}", r"\1", value)
+
+
+def config_class(service) -> type[ServiceSettings]:
+    """The service's settings class, found by its SGE_<SERVICE>_ prefix in <module>.config or the module."""
+    for module_name in (f"{service.module}.config", service.module):
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError:
+            continue
+        for obj in vars(module).values():
+            if isinstance(obj, type) and issubclass(obj, ServiceSettings) and obj.model_config.get("env_prefix") == f"SGE_{service.name.upper()}_":
+                return obj
+    raise AssertionError(f"no settings class with prefix SGE_{service.name.upper()}_ for {service.module}")
+
+
+SERVICE_ENTRIES = [(n, s) for n, s in ALL if process_of(s).name != lc.ROUTER.name]
+
+
+@pytest.mark.parametrize("name,svc", SERVICE_ENTRIES, ids=[n for n, _ in SERVICE_ENTRIES])
+def test_config_file_is_accepted_natively_and_with_the_compose_environment(name, svc, monkeypatch):
+    spec = process_of(svc)
+    cls, path = config_class(spec), lc.REPO / lc.NATIVE_CONFIG_DIR / f"{spec.name}.yaml"
+    native = cls.load(path)
+    assert native.zenoh.mode == "peer" and native.zenoh.connect == [lc.NATIVE_ROUTER_LISTEN]
+    assert native.zenoh.listen == ["tcp/127.0.0.1:0"]
+    for key, value in svc["environment"].items():
+        monkeypatch.setenv(key, expand(str(value)))
+    behind_router = cls.load(path)
+    assert behind_router.zenoh.mode == "client" and behind_router.zenoh.listen == []
+    assert behind_router.zenoh.connect == [expand(svc["environment"][f"SGE_{spec.name.upper()}_ZENOH__CONNECT"])[2:-2]]
+    if name.startswith("gpu:"):
+        tls = behind_router.zenoh.tls
+        assert tls.enable_mtls and str(tls.root_ca_certificate).startswith("/etc/sge/tls/")
+
+
+@pytest.mark.parametrize(
+    "name,mode,listen,connect",
+    [
+        ("peer-loopback", "peer", ["tcp/127.0.0.1:0"], [lc.NATIVE_ROUTER_LISTEN]),
+        ("router", "router", [f"tcp/0.0.0.0:{lc.ROUTER_PORT}"], []),
+        ("client", "client", None, [f"tcp/router:{lc.ROUTER_PORT}"]),
+    ],
+)
+def test_zenoh_configs_load_and_keep_multicast_scouting_off(name, mode, listen, connect):
+    config = zenoh.Config.from_file(str(lc.REPO / f"deploy/zenoh/{name}.json5"))
+    assert yaml.safe_load(config.get_json("mode")) == mode
+    assert yaml.safe_load(config.get_json("scouting/multicast/enabled")) is False
+    assert yaml.safe_load(config.get_json("connect/endpoints")) == connect
+    if listen is not None:
+        assert yaml.safe_load(config.get_json("listen/endpoints")) == listen

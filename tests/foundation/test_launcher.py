@@ -1,0 +1,123 @@
+"""The launcher: services as processes, prefixed logs, restart after kill -9, give up past the limit, nothing left."""
+
+import os
+import queue
+import re
+import signal
+import subprocess
+import threading
+
+import pytest
+
+from sge.launch_config import REPO, ProcessSpec, topology
+from sge.launcher import Launcher, main
+
+from .conftest import PY, free_port, group_members, healthy, loopback_config, process_alive, wait_until
+
+
+def gone(pid: int) -> bool:
+    return not process_alive(pid) and not group_members(pid)
+
+
+def lines_with(lines: list[str], prefix: str, text: str) -> int:
+    return sum(1 for line in list(lines) if line.startswith(prefix) and text in line)
+
+
+def services_topology(tmp_path, names):
+    port = free_port()
+    for name in names:
+        loopback_config(tmp_path / f"{name}.yaml", port)
+    return topology(names, tmp_path, REPO / "deploy/zenoh", f"tcp/127.0.0.1:{port}")
+
+
+@pytest.mark.integration
+def test_restarts_a_killed_service_and_stops_all(tmp_path):
+    lines: list[str] = []
+    specs = services_topology(tmp_path, ["odometry", "segmentation"])
+    assert [s.name for s in specs] == ["router", "odometry", "segmentation"]
+    launcher = Launcher(specs, backoff_s=0.2, sink=lines.append)
+    seen: set[int] = set()
+    try:
+        launcher.start()
+        seen |= set(launcher.pids().values())
+        for name in ("odometry", "segmentation"):
+            assert wait_until(lambda n=name: lines_with(lines, f"[{n}]", f"{n} started"), 30), lines
+        first = launcher.pids()["odometry"]
+        os.kill(first, signal.SIGKILL)
+        assert wait_until(lambda: launcher.poll() and launcher.pids().get("odometry", first) != first, 20), lines
+        seen |= set(launcher.pids().values())
+        assert wait_until(lambda: lines_with(lines, "[odometry]", "odometry started") == 2, 30), lines
+        assert lines_with(lines, "[launch]", "odometry crashed (killed by SIGKILL)") == 1
+        assert launcher.pids()["segmentation"] in seen and launcher.failed is None
+        assert healthy("odometry", tmp_path / "odometry.yaml")
+    finally:
+        launcher.stop()
+    assert len(seen) == 4
+    assert all(gone(pid) for pid in seen)
+
+
+def test_gives_up_past_the_restart_limit_and_stops_the_others():
+    lines: list[str] = []
+    specs = [
+        ProcessSpec("crasher", (PY, "-c", "import sys; print('bad luck'); sys.exit(3)")),
+        ProcessSpec("sleeper", (PY, "-c", "import time; time.sleep(120)")),
+    ]
+    launcher = Launcher(specs, restart_limit=2, backoff_s=0.05, sink=lines.append)
+    assert launcher.run(max_seconds=60) == 1
+    assert launcher.failed == "crasher"
+    assert lines_with(lines, "[crasher]", "bad luck") == 3  # the first run and two restarts
+    assert lines_with(lines, "[launch]", "crasher failed for good (exit code 3") == 1
+    sleeper = int(re.search(r"started sleeper \(pid (\d+)\)", "\n".join(lines)).group(1))
+    assert gone(sleeper)
+
+
+def test_a_clean_exit_is_final():
+    launcher = Launcher([ProcessSpec("once", (PY, "-c", "print('done')"))], sink=lambda _: None)
+    launcher.start()
+    assert wait_until(lambda: not launcher.poll(), 30)
+    assert launcher.children["once"].state == "exited" and launcher.failed is None
+
+
+def test_stop_kills_what_a_service_started_itself():
+    script = "import subprocess, time; subprocess.Popen(['sleep', '120']); print('forked', flush=True); time.sleep(120)"
+    lines: list[str] = []
+    launcher = Launcher([ProcessSpec("parent", (PY, "-c", script))], grace_s=2.0, sink=lines.append)
+    launcher.start()
+    pgid = launcher.pids()["parent"]
+    assert wait_until(lambda: len(group_members(pgid)) == 2, 30)
+    launcher.stop()
+    assert group_members(pgid) == []
+
+
+def test_cli_rejects_unknown_services_and_missing_configs(tmp_path, capsys):
+    assert main(["--services", "no_such_service"]) == 2
+    assert "unknown service 'no_such_service'" in capsys.readouterr().err
+    assert main(["--services", "odometry", "--config-dir", str(tmp_path)]) == 2
+    assert "odometry.yaml" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_cli_sigterm_stops_every_service(tmp_path, spawn):
+    port = free_port()
+    for name in ("odometry", "segmentation"):
+        loopback_config(tmp_path / f"{name}.yaml", port)
+    argv = [PY, "-m", "sge.launcher", "--services", "odometry,segmentation", "--config-dir", str(tmp_path),
+            "--router-listen", f"tcp/127.0.0.1:{port}"]  # fmt: skip
+    proc = spawn(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+    out: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [out.put(line) for line in proc.stdout], daemon=True).start()
+    lines: list[str] = []
+
+    def started(name: str) -> bool:
+        while not out.empty():
+            lines.append(out.get())
+        return lines_with(lines, f"[{name}]", f"{name} started") > 0
+
+    assert wait_until(lambda: started("odometry") and started("segmentation"), 40), lines
+    pids = [int(p) for p in re.findall(r"\[launch\] started \w+ \(pid (\d+)\)", "".join(lines))]
+    assert len(pids) == 3  # router, odometry, segmentation
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=30) == 0
+    assert all(gone(pid) for pid in pids)
+
+

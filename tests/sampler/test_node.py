@@ -1,0 +1,197 @@
+"""SamplerNode on the in-memory bus: pairing, pose lookup, publishing, reconfiguration, bad inputs."""
+
+import numpy as np
+import pytest
+
+from schemas import CameraInfo, ConfigUpdate, DepthImage, Header, LabelImage, Odometry, Pose
+from schemas.classes import CLASS_ID, CLASSES
+from schemas.keys import CAMERA_INFO, CANDIDATES, CONFIG, DEPTH, LABELS, ODOM, SAMPLER_DEBUG
+from services.sampler.config import SamplerConfig
+from services.sampler.node import SamplerNode
+from services.sampler.projection import world_to_pixels
+from sge.bus import MemoryHub
+
+H, W = 24, 32
+OPTICAL = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], float)  # base_link -> optical axes
+POSE = Pose.planar(2.0, -3.0, 0.1, yaw=0.7)
+
+
+def mount() -> Pose:
+    t = np.eye(4)
+    t[:3, :3] = OPTICAL
+    t[:3, 3] = (0.3, 0.0, 0.6)
+    return Pose.from_matrix(t)
+
+
+CAMERA = CameraInfo(width=W, height=H, fx=20.0, fy=20.0, cx=15.5, cy=11.5, mount=mount())
+
+
+def halves(left: str = "ground", right: str = "grass") -> np.ndarray:
+    labels = np.full((H, W), CLASS_ID[left], np.uint8)
+    labels[:, W // 2 :] = CLASS_ID[right]
+    return labels
+
+
+class Rig:
+    """A sampler node, a driver that publishes its inputs and a collector of what it publishes."""
+
+    def __init__(self, **config):
+        self.hub = MemoryHub()
+        self.node = SamplerNode(self.hub.bus(), SamplerConfig(**config))
+        self.driver = self.hub.bus()
+        self.candidates, self.debug = [], []
+        self.driver.subscribe(CANDIDATES, self.candidates.append)
+        self.driver.subscribe(SAMPLER_DEBUG, self.debug.append)
+
+    def send(self, topic, msg):
+        self.driver.publish(topic, msg)
+        self.hub.drain()
+
+    def frame(self, stamp, labels=None, depth=None, classes=CLASSES, odom=True, camera=True):
+        labels = halves() if labels is None else labels
+        depth = np.full(labels.shape, 5.0, np.float32) if depth is None else depth
+        if camera:
+            self.send(CAMERA_INFO, CAMERA)
+        if odom:
+            self.send(ODOM, Odometry(header=Header(stamp=stamp), pose=POSE))
+        self.send(LABELS, LabelImage(header=Header(stamp=stamp, frame_id="camera"), data=labels, classes=list(classes)))
+        self.send(DEPTH, DepthImage(header=Header(stamp=stamp, frame_id="camera"), data=depth))
+
+    def configure(self, values, service="sampler"):
+        self.driver.publish(CONFIG, ConfigUpdate(service=service, values=values), service=service)
+        self.hub.drain()
+
+    @property
+    def counters(self):
+        return self.node.counters
+
+
+def test_candidates_are_world_points_of_their_pixels_at_the_frame_stamp():
+    rig = Rig(seed=1)
+    rig.frame(1.5)
+    (c,) = rig.candidates
+    assert c.header.stamp == 1.5 and c.header.frame_id == "world" and c.reason == ""
+    assert len(c.points) == 8 and len(set(map(tuple, c.pixels.tolist()))) == 8
+    assert (c.utility > 0).all()
+    uv, z = world_to_pixels(c.points, CAMERA, POSE)
+    np.testing.assert_allclose(uv, c.pixels, atol=1e-6)
+    np.testing.assert_allclose(z, 5.0, atol=1e-6)
+
+
+def test_pairs_by_stamp_in_any_order_and_waits_for_a_late_pose():
+    rig = Rig()
+    rig.send(CAMERA_INFO, CAMERA)
+    depth = DepthImage(header=Header(stamp=2.0), data=np.full((H, W), 5.0, np.float32))
+    rig.send(DEPTH, depth)
+    rig.send(LABELS, LabelImage(header=Header(stamp=1.0), data=halves(), classes=list(CLASSES)))  # no depth at 1.0
+    rig.send(LABELS, LabelImage(header=Header(stamp=2.0), data=halves(), classes=list(CLASSES)))
+    assert rig.candidates == []  # sampled, waiting for the pose at 2.0
+    rig.send(ODOM, Odometry(header=Header(stamp=2.0), pose=POSE))
+    assert [c.header.stamp for c in rig.candidates] == [2.0]
+
+
+def test_reconfiguration_changes_the_next_frames_distribution():
+    rig = Rig(baseline_value=0.0, m=6)
+    rig.frame(1.0)
+    assert (rig.candidates[-1].pixels[:, 0] < W // 2).all()  # only the ground half can be drawn
+    rig.configure({"roles": {"ground": "ignore", "grass": "traversable"}})
+    assert rig.counters["config_applied"] == 1
+    rig.frame(2.0)
+    assert (rig.candidates[-1].pixels[:, 0] >= W // 2).all()  # only the grass half now
+
+
+def test_favour_the_trail_changes_the_next_frames_utility():
+    plain, favour = Rig(debug=True, seed=2), Rig(debug=True, seed=2)
+    labels = halves("trail", "ground")
+    for rig in (plain, favour):
+        rig.frame(1.0, labels=labels)
+    favour.configure({"roles": {"trail": {"role": "traversable", "interest": True}}})
+    for rig in (plain, favour):
+        rig.frame(2.0, labels=labels)
+    assert plain.candidates[0] == favour.candidates[0]  # the frame before the update is the same
+    depth = np.full((H, W), 5.0, np.float32)
+    U_plain = plain.node.sampler.utility_map(labels, depth, list(CLASSES), CAMERA)
+    u, v = favour.candidates[1].pixels.T
+    assert (favour.candidates[1].utility > U_plain[v, u]).all()  # e^(1 - c_c D_l) > 0 added everywhere
+    heat = lambda rig, i: rig.debug[i].data[:, W : 2 * W]  # noqa: E731
+    assert np.array_equal(heat(plain, 1), heat(plain, 0)) and not np.array_equal(heat(favour, 1), heat(favour, 0))
+
+
+def test_updates_for_other_services_or_invalid_values_change_nothing():
+    rig = Rig(baseline_value=0.0)
+    rig.configure({"roles": {"ground": "ignore"}}, service="planner")
+    rig.configure({"c_a": "three"})
+    assert rig.counters["config_rejected"] == 1 and rig.counters["config_applied"] == 0
+    rig.frame(1.0)
+    assert (rig.candidates[-1].pixels[:, 0] < W // 2).all()
+
+
+def test_debug_panels_only_when_enabled():
+    quiet, loud = Rig(), Rig(debug=True)
+    quiet.frame(1.0)
+    loud.frame(1.0)
+    assert quiet.debug == []
+    (panel,) = loud.debug
+    assert panel.data.shape == (H, 3 * W, 3) and panel.header.stamp == 1.0
+
+
+def test_same_seed_same_candidates():
+    a, b = Rig(seed=9), Rig(seed=9)
+    for rig in (a, b):
+        rig.frame(1.0)
+        rig.frame(2.0)
+    assert a.candidates == b.candidates
+
+
+@pytest.mark.parametrize(
+    "case, counter",
+    [
+        ("size_mismatch", "dropped_size_mismatch"),
+        ("camera_size_mismatch", "dropped_size_mismatch"),
+        ("no_camera_info", "dropped_no_camera_info"),
+        ("stale_pose", "dropped_stale_pose"),
+    ],
+)
+def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case, counter):
+    rig = Rig()
+    if case == "size_mismatch":
+        rig.frame(1.0, depth=np.full((H, W - 1), 5.0, np.float32))
+    elif case == "camera_size_mismatch":
+        rig.frame(1.0, labels=np.full((H + 2, W), 1, np.uint8), depth=np.full((H + 2, W), 5.0, np.float32))
+    elif case == "no_camera_info":
+        rig.frame(1.0, camera=False)
+    else:
+        rig.send(ODOM, Odometry(header=Header(stamp=0.0), pose=POSE))
+        rig.frame(5.0, odom=False)
+        rig.send(ODOM, Odometry(header=Header(stamp=6.0), pose=POSE))  # poses moved past the frame
+    assert rig.counters[counter] == 1
+    assert rig.candidates == []
+    rig.frame(10.0)
+    assert [c.header.stamp for c in rig.candidates] == [10.0] and len(rig.candidates[0].points) == 8
+
+
+@pytest.mark.parametrize(
+    "labels, depth, reason",
+    [
+        (np.full((H, W), CLASS_ID["rock"], np.uint8), None, "no traversable or baseline pixel"),
+        (None, np.full((H, W), np.nan, np.float32), "no pixel has valid depth"),
+        (None, np.zeros((H, W), np.float32), "no pixel has valid depth"),
+    ],
+)
+def test_all_obstacle_or_no_depth_gives_an_empty_set_with_a_reason(labels, depth, reason):
+    rig = Rig()
+    rig.frame(1.0, labels=labels, depth=depth)
+    (c,) = rig.candidates
+    assert len(c.points) == 0 and len(c.pixels) == 0 and reason in c.reason
+    assert rig.counters["empty_candidates"] == 1
+
+
+def test_unknown_classes_and_ids_beyond_the_table_are_counted_not_fatal():
+    rig = Rig()
+    labels = halves()
+    labels[0, 0] = 200  # beyond the table
+    classes = list(CLASSES)
+    classes[CLASS_ID["grass"]] = "moss"  # a name with no role
+    rig.frame(1.0, labels=labels, classes=classes)
+    assert rig.counters["unknown_class"] == 1 and rig.counters["label_id_beyond_table"] == 1
+    assert len(rig.candidates[0].points) == 8

@@ -1,0 +1,65 @@
+import json
+
+import numpy as np
+
+from schemas.classes import CLASS_ID
+from sim_bridge.config import LidarSettings, VehicleSettings
+from sim_bridge.metrics import MetricsTracker, explorable_volume, reachable_cells
+from sim_bridge.sensors import Lidar, base_matrix
+
+from .conftest import plates, walled_world
+
+
+def test_explored_volume_matches_a_hand_count_on_a_tiny_scene():
+    # Two 1 x 1 m plates centred in voxel columns x = [2.0, 2.5) and [-2.5, -2.0), each spanning two
+    # voxels in y ([0, 0.5), [0.5, 1)) and two in z ([0, 0.5), [0.5, 1)): 4 voxels per plate, 8 in all.
+    world = plates((2.25, 0.02, 0.98, 0.02, 0.98, "wall"), (-2.25, 0.02, 0.98, 0.02, 0.98, "wall"))
+    lidar = Lidar(LidarSettings())
+    metrics = MetricsTracker("plates")
+    for pose in (base_matrix(0.0, 0.5, 0.0, 0.0), base_matrix(0.0, 0.5, 0.0, 1.0), base_matrix(0.1, 0.45, 0.0, 0.0)):
+        scan = lidar.scan(world, pose, np.random.default_rng(0))
+        metrics.add_returns(scan.world)
+    assert len(metrics.voxels) == 8
+    assert metrics.explored_volume == 8 * 0.125
+
+
+def test_distance_ignores_jitter_below_two_decimetres():
+    metrics = MetricsTracker("none")
+    rng = np.random.default_rng(1)
+    t = 0.0
+    for _ in range(200):  # standing still with 5 cm jitter
+        t += 0.05
+        metrics.on_pose(t, (rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 0.0), 0.0, 0.0, CLASS_ID["ground"])
+    snap = metrics.snapshot(t, 0, 0)
+    assert snap.distance == 0.0 and snap.time == 0.0
+    start = t
+    for k in range(1, 101):  # then 10 m straight at 1 m/s, the second half on mud
+        t += 0.1
+        cls = CLASS_ID["ground"] if k <= 50 else CLASS_ID["mud"]
+        metrics.on_pose(t, (0.1 * k, 0.0, 0.0), 0.0, 1.0, cls)
+    snap = metrics.snapshot(t, 2, 1)
+    assert 9.7 <= snap.distance <= 10.05
+    assert abs(snap.time - (t - start - 0.2)) < 0.11  # clock starts at the first counted 0.2 m
+    assert abs(snap.class_share["ground"] - 0.5) < 0.03 and abs(snap.class_share["mud"] - 0.5) < 0.03
+    assert (snap.stuck_events, snap.collisions) == (2, 1)
+
+
+def test_reachable_cells_stop_at_walls_and_skip_closed_rooms():
+    world = walled_world(rooms=[(2.0, 2.0, 7.0, 7.0)])
+    cells = reachable_cells(world, np.array([-5.0, -5.0, 0.0]), VehicleSettings())
+    x, y = cells[:, 0], cells[:, 1]
+    assert np.all(np.abs(x) < 10 - 0.3) and np.all(np.abs(y) < 10 - 0.3)  # footprint stays off the walls
+    in_room = (x > 2) & (x < 7) & (y > 2) & (y < 7)
+    assert not in_room.any()
+    assert len(cells) > 0.7 * (19 * 19 - 25) / 0.25  # most of the open floor
+
+
+def test_explorable_volume_is_cached_per_world(tmp_path, box):
+    lidar, vehicle = LidarSettings(columns=180), VehicleSettings()
+    first = explorable_volume(box, lidar, vehicle, tmp_path)
+    files = list(tmp_path.glob("explorable_box_0_*.json"))
+    assert len(files) == 1 and json.loads(files[0].read_text())["explorable_volume"] == first
+    files[0].write_text(json.dumps({"explorable_volume": 123.0}))
+    assert explorable_volume(box, lidar, vehicle, tmp_path) == 123.0  # read back, not recomputed
+    # floor 20 x 20 m is 1,600 voxels; walls add a ring; nothing above 2 m
+    assert 1600 * 0.125 < first < 3000 * 0.125

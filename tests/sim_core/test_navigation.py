@@ -1,0 +1,65 @@
+import numpy as np
+
+from schemas import NavGoal, Vector3
+from sim_bridge.sim import Simulator
+from sim_bridge.worlds import make_world
+
+from .conftest import sim_config, walled_world
+
+
+def run_goal(sim: Simulator, x: float, y: float, z: float = 0.0, limit_s: float = 120.0):
+    statuses = [m for _, m in sim.on_goal(NavGoal(goal_id=7, position=Vector3(x=x, y=y, z=z)))]
+    while sim.time < limit_s and sim.nav.goal is not None:
+        statuses += [m for t, m in sim.step() if t.path == "nav/status"]
+    return statuses
+
+
+def test_drives_around_a_wall_to_a_goal_behind_it(tmp_path):
+    world = make_world("box", 0, size=20.0, interior_wall=True)  # x = 0 wall with a 4 m gap at +y
+    sim = Simulator(sim_config(tmp_path), world)
+    statuses = run_goal(sim, 5.0, -5.0)
+    assert statuses[0].state == "active" and statuses[-1].state == "reached"
+    active = [s for s in statuses if s.state == "active" and s.path_length > 0]
+    assert max(s.path_length for s in active) > 20  # it learnt the wall and planned the detour via the gap
+    st = sim.vehicle.state
+    assert np.hypot(st.x - 5, st.y + 5) <= sim.config.nav.goal_tolerance
+    assert sim.vehicle.collisions == 0
+    remaining = [s.distance_remaining for s in active]
+    assert remaining[-1] < remaining[len(remaining) // 2] < max(remaining)
+
+
+def test_goal_inside_a_closed_room_fails_in_bounded_time(tmp_path):
+    sim = Simulator(sim_config(tmp_path), walled_world(rooms=[(2.0, 2.0, 7.0, 7.0)]))
+    statuses = run_goal(sim, 4.5, 4.5, limit_s=150.0)
+    final = statuses[-1]
+    assert final.state == "failed" and final.reason in ("no path", "no progress"), final
+    assert sim.time < 150.0
+    inside = (2 < sim.vehicle.state.x < 7) and (2 < sim.vehicle.state.y < 7)
+    assert not inside  # never teleported in
+
+
+def test_goal_above_the_robot_is_on_another_level(tmp_path, box):
+    sim = Simulator(sim_config(tmp_path), box)
+    final = run_goal(sim, -2.0, -5.0, z=3.0)[-1]
+    assert (final.state, final.reason) == ("failed", "goal on another level")
+
+
+def test_cancel_stops_the_goal(tmp_path, box):
+    sim = Simulator(sim_config(tmp_path), box)
+    sim.on_goal(NavGoal(goal_id=3, position=Vector3(x=5.0, y=5.0)))
+    for _ in range(20):
+        sim.step()
+    out = sim.on_goal(NavGoal(goal_id=3, position=Vector3(x=5.0, y=5.0), cancel=True))
+    assert [(m.goal_id, m.state, m.reason) for _, m in out] == [(3, "failed", "cancelled")]
+    for _ in range(30):
+        sim.step()
+    assert sim.vehicle.state.v == 0.0
+
+
+def test_geometric_planner_drives_into_mud_and_gets_stuck(tmp_path):
+    world = make_world("box", 0, size=20.0, mud=(-2.0, -8.0, 2.0, 8.0))
+    sim = Simulator(sim_config(tmp_path), world)
+    sim.vehicle.state.yaw = 0.0
+    final = run_goal(sim, 6.0, -5.0)[-1]
+    assert (final.state, final.reason) == ("failed", "no progress")
+    assert sim.vehicle.stuck_events == 1
