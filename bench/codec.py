@@ -4,7 +4,7 @@ Round trips between two processes on 127.0.0.1, interleaved so both see the same
 - ours: parent publishes RgbImage + DepthImage on a ZenohBus; the child, an SGE node run by the
   service runtime, decodes each, builds a new message from it and publishes it back; parent decodes.
 - bare: the same array bytes with ``zenoh.open`` + ``declare_publisher``/``declare_subscriber``; the
-  child forwards each payload as it came; the parent takes the bytes.
+  child takes each payload as bytes and puts them back; the parent takes the bytes.
 Writes results/bench/codec.json. Goal: ours <= 1.2x bare at p50.
 """
 
@@ -57,7 +57,7 @@ def bare_echo(connect: str, max_seconds: float) -> int:
     end = time.monotonic() + max_seconds
     while time.monotonic() < end:
         sample = sub.recv()
-        pubs[str(sample.key_expr).rsplit("/", 1)[1]].put(sample.payload)
+        pubs[str(sample.key_expr).rsplit("/", 1)[1]].put(sample.payload.to_bytes())
     session.close()
     return 0
 

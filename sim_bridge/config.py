@@ -35,6 +35,7 @@ class CameraSettings(_Section):
     depth_noise_rel: float = 0.005  # sigma = rel * depth
     dropout: float = 0.005  # share of valid depth pixels returned as 0
     rgb_noise: float = 2.0  # sigma in 8-bit levels
+    sparse: bool = True  # cast every 2nd pixel, fill planar runs exactly (sim_bridge.render); False casts all
     rate_hz: float = Field(5.0, gt=0)
     offset_s: float = 0.1  # frames between sweeps, so the two streams have their own stamps
 

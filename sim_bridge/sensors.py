@@ -7,25 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from schemas.classes import CLASSES
 from schemas.geometry import Pose
 from sim_bridge.config import CameraSettings, LidarSettings
+from sim_bridge.render import SparsePattern, shade, trace
 from sim_bridge.world import World
-
-try:
-    from sim_bridge.palette import palette_array
-
-    PALETTE_RGB = palette_array().astype(np.float32)
-except ImportError:  # the world helper's palette is optional; grey shades keep classes apart
-    PALETTE_RGB = np.linspace(60, 220, len(CLASSES))[:, None].repeat(3, axis=1).astype(np.float32)
-
-SKY_HAZE = np.float32([200, 215, 235])  # horizon colour, and what distance fades towards
-SUN = np.float32([0.35, 0.25, 0.9]) / np.linalg.norm([0.35, 0.25, 0.9]).astype(np.float32)
-# Texture strength per class: fine grain and coarse blotches (vegetation busy, walls calm).
-GRAIN = {"grass": 0.35, "vegetation": 0.45, "mud": 0.3, "trail": 0.25, "rock": 0.3, "tree_trunk": 0.3}
-BLOTCH = {"grass": 0.3, "vegetation": 0.35, "mud": 0.4, "trail": 0.2, "ground": 0.2, "tunnel_floor": 0.3}
-GRAIN_AMP = np.float32([GRAIN.get(c, 0.12) for c in CLASSES])
-BLOTCH_AMP = np.float32([BLOTCH.get(c, 0.12) for c in CLASSES])
 
 
 def base_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
@@ -46,20 +31,6 @@ def rotate(v: np.ndarray, r: np.ndarray) -> np.ndarray:
     for k in range(3):
         out[:, k] = r[k, 0] * cols[0] + r[k, 1] * cols[1] + r[k, 2] * cols[2]
     return out
-
-
-def _hash(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
-    """A well-mixed int32 per integer lattice cell: texture fixed to the world, not to the pixel."""
-    h = i * np.int32(-1640531535) ^ j * np.int32(805459861) ^ k * np.int32(1274126177)
-    h ^= h >> 13
-    h *= np.int32(-2048144789)
-    h ^= h >> 16
-    return h
-
-
-def _unit(h: np.ndarray, shift: int = 0) -> np.ndarray:
-    """16 bits of a hash as a value in [-0.5, 0.5)."""
-    return ((h >> shift) & 0xFFFF).astype(np.float32) * np.float32(1 / 65536.0) - np.float32(0.5)
 
 
 @dataclass
@@ -135,6 +106,7 @@ class Camera:
         self.base_T_optical = base_T_optical
         self.mount = Pose.from_matrix(base_T_optical)
         self._noise: _NoiseBank | None = None
+        self.pattern = SparsePattern.for_image(s.width, s.height) if s.sparse else None
 
     def world_T_optical(self, world_T_base: np.ndarray) -> np.ndarray:
         return world_T_base @ self.base_T_optical
@@ -155,18 +127,13 @@ class Camera:
         return t[:3, 3], dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
 
     def render(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> CameraFrame:
-        """Per-channel 1-D arrays throughout: numpy is several times slower on (N, 3) rows."""
         s = self.settings
         t = self.world_T_optical(world_T_base)
         dirs = rotate(self.dirs, t[:3, :3])
-        ranges, faces = world.cast(t[:3, 3], dirs, s.render_range)
-        hit = faces >= 0
-        faces = np.maximum(faces, 0)
-        ranges = np.where(hit, ranges, np.float32(0))
-        labels = np.where(hit, world.face_class[faces], np.uint8(0))
+        ranges, group = trace(world, t[:3, 3], dirs, s.render_range, self.pattern)
         noise = self._noise_bank(rng)
-        rgb = self._shade(world, t[:3, 3], dirs, ranges, faces, hit, labels, noise)
-        depth = self._depth(ranges, hit, noise)
+        rgb, labels = shade(world, t[:3, 3], dirs, ranges, group, s.rgb_noise, noise)
+        depth = self._depth(ranges, group >= 0, noise)
         shape = (s.height, s.width)
         return CameraFrame(rgb.reshape(*shape, 3), depth.reshape(shape), labels.reshape(shape))
 
@@ -179,37 +146,12 @@ class Camera:
 
     def _depth(self, ranges: np.ndarray, hit: np.ndarray, noise: _NoiseBank | None) -> np.ndarray:
         s = self.settings
-        z = ranges * self.dirs_z
+        z = np.where(hit, ranges, np.float32(0)) * self.dirs_z
         if noise is not None:
             z *= 1 + noise.normal(len(z)) * np.float32(s.depth_noise_rel)
             z[noise.uniform(len(z)) < s.dropout] = 0
-        z[~hit | (z < s.depth_min) | (z > s.depth_max)] = 0
+        z[(z < s.depth_min) | (z > s.depth_max)] = 0
         return z
-
-    def _shade(self, world, origin, dirs, ranges, faces, hit, cls, noise) -> np.ndarray:
-        """Class colour × world-fixed texture × Lambert (two-sided faces), a little haze; sky elsewhere."""
-        local = (origin - world._offset).astype(np.float32)
-        d = [np.ascontiguousarray(dirs[:, k]) for k in range(3)]
-        p = [local[k] + d[k] * ranges for k in range(3)]
-        n = [world.face_normals_soa[k][faces] for k in range(3)]
-        cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
-        towards_camera = (n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) < 0
-        lambert = 0.4 + 0.6 * np.maximum(0, np.where(towards_camera, cos_sun, -cos_sun))
-        grain = _unit(_hash(*(np.floor(c * 12).astype(np.int32) for c in p)))
-        coarse = _hash(*(np.floor(c * 1.5).astype(np.int32) for c in p))
-        blotch, tint = _unit(coarse), 1 + 0.12 * _unit(coarse, 16)
-        tone = (1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * blotch) * lambert
-        clear = np.exp(ranges * np.float32(-1 / 150.0))
-        sky_t = np.clip(d[2] * 2 + 0.3, 0, 1)
-        out = np.empty((len(ranges), 3), np.uint8)
-        for k in range(3):
-            sky = SKY_HAZE[k] + sky_t * (PALETTE_RGB[0, k] - SKY_HAZE[k])
-            colour = PALETTE_RGB[cls, k] * tone * (tint if k == 1 else 1)
-            channel = np.where(hit, sky + clear * (colour - sky), sky)
-            if noise is not None and self.settings.rgb_noise > 0:
-                channel += noise.normal(len(channel)) * np.float32(self.settings.rgb_noise)
-            out[:, k] = np.clip(channel, 0, 255)
-        return out
 
 
 class _NoiseBank:

@@ -45,7 +45,7 @@ class _Schedule:
 
     def __init__(self, rate_hz: float, offset: float):
         self.period = 1.0 / rate_hz
-        self.next = offset
+        self.next = offset if offset > EPS else self.period  # the first step is at dt, not at 0
 
     def due(self, now: float) -> bool:
         if now + EPS < self.next:

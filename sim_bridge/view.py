@@ -168,18 +168,21 @@ def pinhole_frames(
 
 def camera_frames(world: World, width: int = 320, height: int = 240):
     """The simulator's camera (sim_bridge.sensors) on a vehicle at the spawn; the pinhole renderer
-    above when that module is not importable."""
+    above when that camera cannot be imported or fails (it is developed separately)."""
     position, yaw = spawn_pose(world)
     try:
         from sim_bridge.config import CameraSettings
         from sim_bridge.sensors import Camera, base_matrix
-    except ImportError:
+
+        camera = Camera(CameraSettings(width=width, height=height))
+        pose = base_matrix(position[0], position[1], position[2] - CAMERA_HEIGHT, yaw)
+        frame = camera.render(world, pose, rng=None)
+        return frame.rgb, frame.depth, frame.labels
+    except Exception as error:  # any failure there still leaves a picture to look at
+        print(
+            f"note: simulator camera unavailable ({type(error).__name__}: {error}); using the viewer's pinhole"
+        )
         return pinhole_frames(world, position, yaw, width, height)
-    camera = Camera(CameraSettings(width=width, height=height))
-    frame = camera.render(
-        world, base_matrix(position[0], position[1], position[2] - CAMERA_HEIGHT, yaw), rng=None
-    )
-    return frame.rgb, frame.depth, frame.labels
 
 
 def save_camera(world: World, out: Path, stem: str) -> list[Path]:

@@ -15,6 +15,15 @@ from schemas.classes import CLASSES
 _FAR = np.float32(1e30)
 
 
+@dataclass(frozen=True)
+class Planes:
+    face_group: np.ndarray  # (F,) int32 group of each face
+    normal: tuple[np.ndarray, np.ndarray, np.ndarray]  # per group, one float32 array per axis
+    offset: np.ndarray  # (G,) float32: normal · x = offset, x relative to World._offset
+    cls: np.ndarray  # (G,) uint8
+    valid: np.ndarray  # (G,) bool: a real plane (not a degenerate face)
+
+
 @dataclass
 class World:
     name: str
@@ -47,9 +56,17 @@ class World:
         return np.asarray(self.mesh.face_normals, dtype=np.float32)
 
     @cached_property
-    def face_normals_soa(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The same, one contiguous array per axis (fast gathers)."""
-        return tuple(np.ascontiguousarray(self.face_normals[:, k]) for k in range(3))
+    def planes(self) -> Planes:
+        """Faces grouped by plane and class (a flat floor of many triangles is one group)."""
+        normals = np.asarray(self.mesh.face_normals, dtype=np.float64)
+        first_vertex = np.asarray(self.mesh.vertices, dtype=np.float64)[self.mesh.faces[:, 0]] - self._offset
+        offsets = np.einsum("ij,ij->i", normals, first_vertex)
+        key = np.column_stack([np.round(normals * 1e4), np.round(offsets * 1e3), self.face_class])
+        _, first, face_group = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        n = normals[first].astype(np.float32)
+        valid = np.linalg.norm(n, axis=1) > 0.5  # degenerate faces have no normal
+        return Planes(face_group.reshape(-1).astype(np.int32), tuple(np.ascontiguousarray(n[:, k]) for k in range(3)),
+                      offsets[first].astype(np.float32), self.face_class[first], valid)
 
     def cast(self, origins: np.ndarray, unit_dirs: np.ndarray, max_range: float | np.ndarray = np.inf):
         """Fast path: (range float32, face int32) of unit rays; misses are (inf, -1). No copies of the inputs

@@ -17,9 +17,9 @@ class ClassRole(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     role: RoleName
-    c_a: float | None = None  # traversable: this class's neighbour weight (None: the global c_a)
-    c_b: float | None = None  # obstacle: this class's penalty weight (None: the global c_b)
-    value: float | None = Field(default=None, ge=0)  # baseline (None: baseline_value) / interest (None: 0)
+    c_a: float | None = Field(default=None, allow_inf_nan=False)  # traversable (None: the global c_a)
+    c_b: float | None = Field(default=None, allow_inf_nan=False)  # obstacle (None: the global c_b)
+    value: float | None = Field(default=None, ge=0, allow_inf_nan=False)  # baseline / interest pixels' own U
     interest: bool = False
 
     @model_validator(mode="before")
@@ -48,12 +48,12 @@ class SamplerConfig(ServiceSettings):
     model_config = service_config("sampler")
 
     # Eq. (1) coefficients, paper defaults; per-class c_a / c_b in ``roles`` override c_a / c_b.
-    c_a: float = 3.0
-    c_b: float = 5.0
-    c_c: float = 0.2  # 1/pixel
-    c_d: float = 8.0  # 1/m
-    m: int = Field(default=8, ge=1)  # pixels sampled per frame
-    baseline_value: float = Field(default=0.5, ge=0)
+    c_a: float = Field(default=3.0, allow_inf_nan=False)
+    c_b: float = Field(default=5.0, allow_inf_nan=False)
+    c_c: float = Field(default=0.2, ge=0, allow_inf_nan=False)  # 1/pixel
+    c_d: float = Field(default=8.0, allow_inf_nan=False)  # 1/m
+    m: int = Field(default=8, ge=1, le=1000)  # pixels sampled per frame
+    baseline_value: float = Field(default=0.5, ge=0, allow_inf_nan=False)
     roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)
     unknown_class_role: ClassRole = ClassRole(role="ignore")  # names with no entry in ``roles``
 

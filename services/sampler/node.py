@@ -44,6 +44,7 @@ class SamplerNode(Node):
 
     def reconfigure(self, config: SamplerConfig) -> None:
         self.sampler.reconfigure(config)
+        self.poses.size = config.pose_buffer
         self.log.info("configuration applied; next frame uses it")
 
     def on_camera_info(self, msg: CameraInfo) -> None:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from services.sampler.config import ClassRole, SamplerConfig
+from services.sampler.config import SamplerConfig
 
 LABEL_IDS = 256
 MIN_EXP_ARG = -87.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 from abc import ABC, abstractmethod
 from collections import Counter
@@ -14,6 +15,7 @@ Handler = Callable[[Message], None]
 log = logging.getLogger("sge.bus")
 
 
+@functools.lru_cache(maxsize=4096)
 def key_matches(pattern: str, key: str) -> bool:
     """Zenoh-style matching: ``*`` is one chunk, ``**`` any number of chunks."""
     p, k = pattern.split("/"), key.split("/")

@@ -28,6 +28,8 @@ class MemoryHub:
         self._presence: dict[str, MemoryBus] = {}
         self._watchers: list[tuple[Callable[[str, bool], None], MemoryBus]] = []
         self.stopped = False
+        self._match_cache: dict[str, list] = {}
+        self._match_cache_size = -1
 
     def bus(self) -> MemoryBus:
         return MemoryBus(self)
@@ -41,11 +43,20 @@ class MemoryHub:
             if not owner.closed:
                 handler(service, alive)
 
+    def _matching(self, key: str) -> list:
+        """Subscriptions for a key, cached until the subscription list changes."""
+        if self._match_cache_size != len(self._subs):
+            self._match_cache, self._match_cache_size = {}, len(self._subs)
+        found = self._match_cache.get(key)
+        if found is None:
+            found = self._match_cache[key] = [s for s in self._subs if key_matches(s[0], key)]
+        return found
+
     def drain(self) -> None:
         while self._queue:
             key, payload = self._queue.popleft()
-            for pattern, topic, handler, owner in list(self._subs):
-                if not owner.closed and key_matches(pattern, key):
+            for pattern, topic, handler, owner in self._matching(key):
+                if not owner.closed:
                     msg = owner._decode(topic, key, payload)
                     if msg is not None:
                         handler(msg)

@@ -162,45 +162,38 @@ def _add_ground(builder, half, trails, trail_clearance, height, in_patch) -> Non
     builder.add(np.column_stack([xy, height(xy[:, 0], xy[:, 1])]), triangles, labels)
 
 
-def _scatter(
-    builder, rng, count, half, trail_clearance, height, occupied, margin, kind, candidates=None
-) -> None:
-    """Place ``count`` objects clear of the trails (by ``margin``) and of each other."""
-    placed, tries = 0, 0
-    while placed < count and tries < count * 40:
-        tries += 1
-        x, y = (
-            candidates[tries - 1]
-            if candidates is not None and tries <= len(candidates)
-            else rng.uniform(-half + 2, half - 2, 2)
-        )
-        if candidates is not None and tries > len(candidates):
+FOOTPRINT = {"tree": 0.4, "rock": 1.3, "bush": 1.0}  # m, radius kept free around each object
+
+
+def _scatter(builder, rng, count, half, trail_clearance, height, occupied, margin, kind, candidates=None):
+    """Place up to ``count`` objects clear of the trails (by ``margin``) and of each other, at
+    random spots or at the given candidate spots."""
+    spots = candidates if candidates is not None else rng.uniform(-half + 2, half - 2, size=(count * 40, 2))
+    placed = 0
+    for x, y in spots:
+        if placed >= count:
             break
-        radius = {"tree": 0.4, "rock": 1.3, "bush": 1.0}[kind]
-        if abs(x) > half - 2 or abs(y) > half - 2 or trail_clearance(np.array([[x, y]]))[0] < margin + radius:
-            continue
-        if occupied:
-            others = np.asarray(occupied)
-            if (np.hypot(others[:, 0] - x, others[:, 1] - y) < radius + others[:, 2] + 0.8).any():
-                continue
-        z = float(height(x, y))
-        if kind == "tree":
-            builder.tree(
-                x, y, z, rng, crown_base=float(rng.uniform(2.2, 3.5)), size=float(rng.uniform(1.0, 1.4))
-            )
-        elif kind == "rock":
-            r = rng.uniform(0.5, 1.3)
-            builder.blob(
-                (x, y, z), (r, rng.uniform(0.5, 1.3), rng.uniform(0.4, 0.9)), "rock", rng, roughness=0.25
-            )
-        else:
-            builder.blob(
-                (x, y, z + 0.1),
-                (rng.uniform(0.6, 1.1), rng.uniform(0.6, 1.1), rng.uniform(0.4, 0.8)),
-                "vegetation",
-                rng,
-                roughness=0.3,
-                subdivisions=0,
-            )
-        occupied.append((x, y, radius))
-        placed += 1
+        if _free(x, y, FOOTPRINT[kind], margin, half, trail_clearance, occupied):
+            _place(builder, rng, kind, x, y, float(height(x, y)))
+            occupied.append((x, y, FOOTPRINT[kind]))
+            placed += 1
+
+
+def _free(x, y, radius, margin, half, trail_clearance, occupied) -> bool:
+    if abs(x) > half - 2 or abs(y) > half - 2 or trail_clearance(np.array([[x, y]]))[0] < margin + radius:
+        return False
+    if not occupied:
+        return True
+    others = np.asarray(occupied)
+    return bool((np.hypot(others[:, 0] - x, others[:, 1] - y) >= radius + others[:, 2] + 0.8).all())
+
+
+def _place(builder, rng, kind: str, x: float, y: float, z: float) -> None:
+    if kind == "tree":
+        builder.tree(x, y, z, rng, crown_base=float(rng.uniform(2.2, 3.5)), size=float(rng.uniform(1.0, 1.4)))
+    elif kind == "rock":  # half buried, at least 0.3 m showing
+        radii = (rng.uniform(0.5, 1.3), rng.uniform(0.5, 1.3), rng.uniform(0.4, 0.9))
+        builder.blob((x, y, z), radii, "rock", rng, roughness=0.25)
+    else:  # a low bush
+        radii = (rng.uniform(0.6, 1.1), rng.uniform(0.6, 1.1), rng.uniform(0.4, 0.8))
+        builder.blob((x, y, z + 0.1), radii, "vegetation", rng, roughness=0.3, subdivisions=0)

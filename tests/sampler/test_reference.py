@@ -49,6 +49,32 @@ def test_ours_equals_the_reference_on_random_frames(name, seed):
     np.testing.assert_allclose(probability(ours), reference.probability(ref), rtol=1e-4, atol=1e-9)
 
 
+def patchwork_frame(rng: np.random.Generator, shape=(41, 57)):
+    """Rectangles of random classes on an empty background: the traversable pixels fill only part of
+    the image (sometimes touching its border), obstacles and signs lie inside or outside that part,
+    and a band without depth cuts through it."""
+    labels = np.zeros(shape, np.uint8)
+    for _ in range(int(rng.integers(2, 9))):
+        y, x = rng.integers(0, shape[0]), rng.integers(0, shape[1])
+        h, w = rng.integers(1, shape[0] // 2), rng.integers(1, shape[1] // 2)
+        labels[y : y + h, x : x + w] = rng.integers(1, len(CLASSES))
+    depth = rng.uniform(0.5, 15.0, shape).astype(np.float32)
+    # No depth in a band: traversable pixels there still count as neighbours of those with depth.
+    band = int(rng.integers(0, shape[0] - 5))
+    depth[band : band + 5] = np.nan
+    return labels, depth
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_ours_equals_the_reference_when_traversable_pixels_fill_only_part_of_the_image(seed):
+    labels, depth = patchwork_frame(np.random.default_rng(100 + seed))
+    config = SamplerConfig(**CONFIGS["per-class weights"])
+    camera = camera_for(labels)
+    ours = Sampler(config).utility_map(labels, depth, list(CLASSES), camera)
+    ref = reference.utility(labels, depth, list(CLASSES), config, depth_range(config, camera))
+    np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-4)
+
+
 def test_opencv_chamfer_equals_dijkstra_on_the_same_step_costs():
     rng = np.random.default_rng(5)
     for density in (0.0005, 0.01, 0.3):

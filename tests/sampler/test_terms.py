@@ -25,6 +25,12 @@ def test_neighbour_term_counts_traversable_8_neighbours_and_the_border_as_not_tr
     check(labels_of(["ground"]), 1.0, cfg(c_d=0), [[0.0]])
 
 
+def test_traversable_neighbours_without_depth_still_count(check):
+    labels = labels_of(["ground ground ground", "ground ground ground"])
+    depth = np.array([[np.nan, 1.0, np.nan], [np.nan, np.nan, np.nan]])
+    check(labels, depth, cfg(), [[0, 3 * 5 + 8 * 1.0, 0], [0, 0, 0]])
+
+
 def test_per_class_c_a(check):
     labels = labels_of(["trail ground"])
     config = cfg(c_d=0, roles=cfg().roles | {"trail": {"role": "traversable", "c_a": 1.0}})

@@ -116,3 +116,15 @@ def test_camera_noise_dropout_and_published_info(tmp_path, box):
     info = out["camera/info"]
     assert (info.width, info.height) == (320, 240) and info.mount == sim.camera.mount
     assert out["camera/rgb"].stamp == info.stamp == out["camera/depth"].stamp == out["camera/labels_gt"].stamp
+
+
+def test_sparse_rendering_matches_casting_every_pixel():
+    from sim_bridge.worlds import make_world
+
+    world = make_world("box", 0, size=20.0, interior_wall=True, mud=True)
+    dense, sparse = Camera(CameraSettings(sparse=False)), Camera(CameraSettings())
+    for x, y, yaw in ((-6.0, -6.0, 0.5), (3.0, 2.0, 2.5), (-1.0, 7.0, -1.2)):
+        a, b = dense.render(world, base_matrix(x, y, 0.0, yaw), None), sparse.render(world, base_matrix(x, y, 0.0, yaw), None)
+        assert (a.labels != b.labels).mean() < 1e-3
+        np.testing.assert_allclose(a.depth, b.depth, atol=1e-3)
+        assert np.abs(a.rgb.astype(int) - b.rgb.astype(int)).max() <= 2

@@ -1,0 +1,136 @@
+"""Camera image synthesis: sparse ray casting with exact plane fill-in, and shading.
+
+Tracing: every second pixel in both directions is cast. A pixel between samples that all hit the same
+plane group (coplanar faces of one class) takes the exact intersection of its own ray with that plane;
+between samples that all miss, it misses; anywhere else (edges, corners) it is cast. This is exact on
+planar surfaces and only loses occluders thinner than two pixels. Per-channel 1-D arrays throughout:
+numpy is several times slower on (N, 3) rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from schemas.classes import CLASSES
+from sim_bridge.world import World
+
+try:
+    from sim_bridge.palette import palette_array
+
+    PALETTE_RGB = palette_array().astype(np.float32)
+except ImportError:  # the palette is the world helper's; grey shades still keep classes apart
+    PALETTE_RGB = np.linspace(60, 220, len(CLASSES))[:, None].repeat(3, axis=1).astype(np.float32)
+
+SKY_HAZE = np.float32([200, 215, 235])  # horizon colour, and what distance fades towards
+SUN = (np.float32([0.35, 0.25, 0.9]) / np.float32(np.linalg.norm([0.35, 0.25, 0.9]))).astype(np.float32)
+HAZE_M = np.float32(150.0)
+# Texture strength per class: fine grain and coarse blotches (vegetation busy, walls calm).
+GRAIN = {"grass": 0.35, "vegetation": 0.45, "mud": 0.3, "trail": 0.25, "rock": 0.3, "tree_trunk": 0.3}
+BLOTCH = {"grass": 0.3, "vegetation": 0.35, "mud": 0.4, "trail": 0.2, "ground": 0.2, "tunnel_floor": 0.3}
+GRAIN_AMP = np.float32([GRAIN.get(c, 0.12) for c in CLASSES])
+BLOTCH_AMP = np.float32([BLOTCH.get(c, 0.12) for c in CLASSES])
+MISS = -1
+
+
+@dataclass(frozen=True)
+class SparsePattern:
+    samples: np.ndarray  # flat indices of the pixels always cast
+    between: np.ndarray  # flat indices of the others
+    neighbours: np.ndarray  # (len(between), 4) flat indices of the samples around each
+
+    @classmethod
+    def for_image(cls, width: int, height: int) -> SparsePattern:
+        cols = np.unique(np.r_[np.arange(0, width, 2), width - 1])
+        rows = np.unique(np.r_[np.arange(0, height, 2), height - 1])
+        is_col, is_row = np.isin(np.arange(width), cols), np.isin(np.arange(height), rows)
+        v, u = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
+        sample = is_row[v] & is_col[u]
+        bu, bv = u[~sample], v[~sample]
+        left = np.where(is_col[bu], bu, bu - 1)
+        right = np.where(is_col[bu], bu, bu + 1)
+        up = np.where(is_row[bv], bv, bv - 1)
+        down = np.where(is_row[bv], bv, bv + 1)
+        neighbours = np.column_stack([up * width + left, up * width + right, down * width + left, down * width + right])
+        flat = v * width + u
+        return cls(flat[sample], flat[~sample], neighbours)
+
+
+def trace(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: float, pattern: SparsePattern | None):
+    """(range float32, plane group int32 or MISS) per ray; ``pattern`` None casts every ray."""
+    planes = world.planes
+    if pattern is None:
+        ranges, faces = world.cast(origin, dirs, max_range)
+        return ranges, np.where(faces >= 0, planes.face_group[np.maximum(faces, 0)], MISS).astype(np.int32)
+    n = len(dirs)
+    ranges = np.full(n, np.inf, np.float32)
+    group = np.full(n, MISS, np.int32)
+    r, f = world.cast(origin, dirs[pattern.samples], max_range)
+    ranges[pattern.samples] = r
+    group[pattern.samples] = np.where(f >= 0, planes.face_group[np.maximum(f, 0)], MISS)
+    around = group[pattern.neighbours]
+    same = (around == around[:, :1]).all(axis=1)
+    g = around[:, 0]
+    plane = same & (g >= 0)
+    plane[plane] = planes.valid[g[plane]]
+    idx, gp = pattern.between[plane], g[plane]
+    local = (np.asarray(origin, float) - world._offset).astype(np.float32)
+    nx, ny, nz = (c[gp] for c in planes.normal)
+    along = nx * dirs[idx, 0] + ny * dirs[idx, 1] + nz * dirs[idx, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (planes.offset[gp] - (nx * local[0] + ny * local[1] + nz * local[2])) / along
+    exact = (np.abs(along) > 1e-3) & (t > 0) & (t <= max_range)
+    ranges[idx[exact]], group[idx[exact]] = t[exact], gp[exact]
+    cast_mask = ~(same & (g == MISS))
+    cast_mask[np.nonzero(plane)[0][exact]] = False
+    rest = pattern.between[cast_mask]
+    r, f = world.cast(origin, dirs[rest], max_range)
+    ranges[rest] = r
+    group[rest] = np.where(f >= 0, planes.face_group[np.maximum(f, 0)], MISS)
+    return ranges, group
+
+
+def _hash(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """A well-mixed int32 per integer lattice cell: texture fixed to the world, not to the pixel."""
+    h = i * np.int32(-1640531535) ^ j * np.int32(805459861) ^ k * np.int32(1274126177)
+    h ^= h >> 13
+    h *= np.int32(-2048144789)
+    h ^= h >> 16
+    return h
+
+
+def _unit(h: np.ndarray, shift: int = 0) -> np.ndarray:
+    """16 bits of a hash as a value in [-0.5, 0.5)."""
+    return ((h >> shift) & 0xFFFF).astype(np.float32) * np.float32(1 / 65536.0) - np.float32(0.5)
+
+
+def shade(world: World, origin, dirs, ranges, group, noise_sigma: float, noise) -> np.ndarray:
+    """(N, 3) uint8: class colour × world-fixed texture × Lambert (two-sided), a little haze; sky elsewhere."""
+    planes = world.planes
+    hit = group >= 0
+    g = np.maximum(group, 0)
+    r = np.where(hit, ranges, np.float32(0))
+    cls = np.where(hit, planes.cls[g], np.uint8(0))
+    local = (np.asarray(origin, float) - world._offset).astype(np.float32)
+    d = [np.ascontiguousarray(dirs[:, k]) for k in range(3)]
+    p = [local[k] + d[k] * r for k in range(3)]
+    n = [c[g] for c in planes.normal]
+    cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
+    towards_camera = (n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) < 0
+    lambert = 0.4 + 0.6 * np.maximum(0, np.where(towards_camera, cos_sun, -cos_sun))
+    grain = _unit(_hash(*(np.floor(c * 12).astype(np.int32) for c in p)))
+    coarse = _hash(*(np.floor(c * 1.5).astype(np.int32) for c in p))
+    tone = (1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * _unit(coarse)) * lambert
+    tint = 1 + 0.12 * _unit(coarse, 16)
+    clear = np.exp(-r / HAZE_M)
+    sky_t = np.clip(d[2] * 2 + 0.3, 0, 1)
+    out = np.empty((len(r), 3), np.uint8)
+    for k in range(3):
+        sky = SKY_HAZE[k] + sky_t * (PALETTE_RGB[0, k] - SKY_HAZE[k])
+        colour = PALETTE_RGB[cls, k] * (tone * tint if k == 1 else tone)
+        channel = np.where(hit, sky + clear * (colour - sky), sky)
+        if noise is not None and noise_sigma > 0:
+            channel += noise.normal(len(channel)) * np.float32(noise_sigma)
+        out[:, k] = np.clip(channel, 0, 255)
+    return out, cls
