@@ -164,8 +164,9 @@ def wait_ready(ours: Ours, bare: Bare, rgb: RgbImage, depth: DepthImage, timeout
 def measure(n: int, warmup: int) -> dict:
     ours_port, bare_port = free_port(), free_port()
     procs = children(ours_port, bare_port, max_seconds=600)
-    ours, bare = Ours(ours_port), Bare(bare_port)
+    ours = bare = None
     try:
+        ours, bare = Ours(ours_port), Bare(bare_port)
         frames = [frame(seq) for seq in range(8)]
         wait_ready(ours, bare, *frames[0])
         samples: dict[str, list[float]] = {"ours": [], "bare": []}
@@ -182,10 +183,14 @@ def measure(n: int, warmup: int) -> dict:
         result = {name: {**stats(v), "lost": lost[name]} for name, v in samples.items()}
         result["codec_only"] = codec_only(*frames[0])
         result["payload_bytes"] = int(frames[0][0].data.nbytes + frames[0][1].data.nbytes)
+        result["load_average"] = os.getloadavg()[0]
+        result["cpus"] = os.cpu_count()
         return result
     finally:
-        ours.bus.close()
-        bare.close()
+        if ours is not None:
+            ours.bus.close()
+        if bare is not None:
+            bare.close()
         for proc in procs:
             proc.terminate()
             proc.wait(timeout=10)
@@ -196,7 +201,7 @@ def report(result: dict, out: Path) -> None:
     ratio95 = result["ours"]["p95_ms"] / result["bare"]["p95_ms"]
     result.update(ratio_p50=ratio50, ratio_p95=ratio95, goal_ratio_p50=1.2, goal_met=ratio50 <= 1.2)
     print(f"640x480 RGB (uint8) + depth (float32), {result['payload_bytes'] / 1e6:.2f} MB per round trip leg, "
-          f"two processes on 127.0.0.1")  # fmt: skip
+          f"two processes on 127.0.0.1 (load average {result['load_average']:.1f} on {result['cpus']} CPUs)")  # fmt: skip
     print(f"{'path':<26}{'p50 ms':>9}{'p95 ms':>9}{'mean ms':>9}{'n':>6}{'lost':>6}")
     for name, label in (("ours", "ours (codec + ZenohBus)"), ("bare", "bare zenoh put")):
         r = result[name]

@@ -3,10 +3,13 @@
 (a) 20/50/100 random waypoints; each step the robot drives to the head of the plan (visited), a
 few more waypoints are removed (explored, failed) and as many new ones arrive, then the planner
 re-solves. Ours = the planner (incremental matrix, warm start from the previous order, GLS at the
-time limit); cold = the same GLS at the same limit without the warm start; reference = a long GLS
-run started from our route. Costs are compared with the best of the three.
+time limit); cold = the same GLS at the same limit without the warm start; reference = the better
+of two long GLS runs (from our route, and cold). Gaps are against the best of all of them.
 (b) TSPLIB instances, closed tour: our solver settings against OR-Tools' defaults (cold GLS,
 PATH_CHEAPEST_ARC, every operator) at the same time limit, against the known optimum.
+
+``--clock cpu`` (default) counts the limits in this thread's CPU time, i.e. as if the solver had
+a core to itself; on a shared machine a wall-clock limit would measure the neighbours' load.
 """
 
 from __future__ import annotations
@@ -34,7 +37,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--sizes", type=int, nargs="+", default=[20, 50, 100])
     p.add_argument("--steps", type=int, default=50)
     p.add_argument("--time-limit-ms", type=float, default=50.0)
-    p.add_argument("--reference-ms", type=float, default=2000.0, help="long GLS run per step (the reference)")
+    p.add_argument("--reference-ms", type=float, default=1000.0,
+                   help="the reference per step: the better of two GLS runs this long, from our route and cold")
+    p.add_argument("--clock", choices=["cpu", "wall"], default="cpu",
+                   help="what the time limits count: this thread's CPU time (a core of its own, the default) or wall time")
     p.add_argument("--repeats", type=int, default=5, help="TSPLIB solves per instance and solver")
     p.add_argument("--instances", nargs="+", default=["eil51", "berlin52", "kroA100"])
     p.add_argument("--set", dest="overrides", nargs="*", default=[], metavar="KEY=VALUE",
@@ -46,7 +52,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def our_params(args: argparse.Namespace, **fixed) -> PlannerParams:
     values = dict(item.split("=", 1) for item in args.overrides)
-    return PlannerParams.model_validate({**values, "time_limit_ms": args.time_limit_ms, **fixed})
+    return PlannerParams.model_validate({**values, "time_limit_ms": args.time_limit_ms, "budget_clock": args.clock, **fixed})
 
 
 def receding_horizon(size: int, args: argparse.Namespace, extra: dict[str, PlannerParams] | None = None) -> dict:
@@ -89,7 +95,8 @@ def receding_horizon(size: int, args: argparse.Namespace, extra: dict[str, Plann
         costs = {name: int(np.rint(plan.cost * params.cost_scale)) for name, plan in plans.items()}
         cold = solve_path(cost, params)
         best_start = min(costs, key=costs.get)
-        reference = solve_path(cost, reference_settings, [node_of[i] for i in plans[best_start].ids])
+        reference = min(solve_path(cost, reference_settings, [node_of[i] for i in plans[best_start].ids]),
+                        solve_path(cost, reference_settings), key=lambda route: route.cost)
         best = min(*costs.values(), cold.cost, reference.cost)
         row = {"step": step, "nodes": len(waypoints), "warm": plans["ours"].warm, "best_m": best / params.cost_scale,
                "cold_gap": 100 * (cold.cost / best - 1), "cold_ms": cold.solve_ms,
@@ -107,7 +114,7 @@ def summarise(rows: list[dict]) -> dict:
 
     return {
         "ours_gap_mean": col("ours_gap").mean(), "ours_gap_p50": np.median(col("ours_gap")),
-        "ours_gap_max": col("ours_gap").max(),
+        "ours_gap_max": col("ours_gap").max(), "ours_gap_mean_after_10": col("ours_gap")[10:].mean(),
         "cold_gap_mean": col("cold_gap").mean(), "cold_gap_p50": np.median(col("cold_gap")),
         "reference_gap_mean": col("reference_gap").mean(),
         "ours_ms_p50": np.percentile(col("ours_ms"), 50), "ours_ms_p95": np.percentile(col("ours_ms"), 95),
@@ -119,40 +126,45 @@ def summarise(rows: list[dict]) -> dict:
 def tsplib_closed(name: str, optimum: int, args: argparse.Namespace) -> dict:
     distances = read_instance(TSPLIB / f"{name}.tsp").distances()
     ours_settings = our_params(args)
-    baseline = BASELINE.model_copy(update={"time_limit_ms": args.time_limit_ms})
+    baseline = BASELINE.model_copy(update={"time_limit_ms": args.time_limit_ms, "budget_clock": args.clock})
     result = {"instance": name, "nodes": len(distances), "optimum": optimum}
     for label, settings in (("ours", ours_settings), ("cold", baseline)):
-        lengths, times = [], []
+        lengths, times, cpu = [], [], []
         for _ in range(args.repeats):
             route = solve_path(distances, settings)
             lengths.append(tour_length(distances, np.concatenate(([0], route.order))))
             times.append(route.solve_ms)
+            cpu.append(route.cpu_ms)
         result[label] = {"lengths": lengths, "gap_mean": 100 * (np.mean(lengths) / optimum - 1),
                          "gap_best": 100 * (min(lengths) / optimum - 1),
-                         "ms_p50": float(np.median(times)), "ms_max": float(max(times))}
+                         "ms_p50": float(np.median(times)), "ms_max": float(max(times)),
+                         "cpu_ms_p50": float(np.median(cpu))}
     return result
 
 
 def print_tables(report: dict, console: Console) -> None:
-    t = Table(title=f"(a) receding horizon, {report['steps']} steps, % above best known "
-                    f"(reference = {report['reference_ms']:.0f} ms GLS from our route)")
-    for c in ("nodes", "ours mean", "ours p50", "ours max", "cold mean", "cold p50", "ref mean",
-              "ours ms p50/p95", "cold ms p50/p95", "cpu share"):
+    t = Table(title=f"(a) receding horizon, {report['steps']} steps, {report['time_limit_ms']:.0f} ms ({report['clock']} clock) "
+                    f"per solve, % above the best known (reference: 2 x {report['reference_ms']:.0f} ms GLS)")
+    for c in ("nodes", "ours mean", "ours p50", "ours mean 10+", "ours max", "cold mean", "cold p50", "ref mean",
+              "ours ms p50/p95", "cold ms p50/p95", "cpu/wall"):
         t.add_column(c, justify="right")
     for r in report["receding_horizon"]:
-        t.add_row(str(r["size"]), f"{r['ours_gap_mean']:.2f}%", f"{r['ours_gap_p50']:.2f}%", f"{r['ours_gap_max']:.2f}%",
+        t.add_row(str(r["size"]), f"{r['ours_gap_mean']:.2f}%", f"{r['ours_gap_p50']:.2f}%",
+                  f"{r['ours_gap_mean_after_10']:.2f}%", f"{r['ours_gap_max']:.2f}%",
                   f"{r['cold_gap_mean']:.2f}%", f"{r['cold_gap_p50']:.2f}%", f"{r['reference_gap_mean']:.2f}%",
                   f"{r['ours_ms_p50']:.1f}/{r['ours_ms_p95']:.1f}", f"{r['cold_ms_p50']:.1f}/{r['cold_ms_p95']:.1f}",
                   f"{100 * r['cpu_share']:.0f}%")
     console.print(t)
-    t = Table(title=f"(b) TSPLIB closed tour at {report['time_limit_ms']:.0f} ms, {report['repeats']} runs, % above optimum")
-    for c in ("instance", "optimum", "ours mean", "ours best", "ours ms p50/max", "cold mean", "cold best", "cold ms p50/max"):
+    t = Table(title=f"(b) TSPLIB closed tour, {report['time_limit_ms']:.0f} ms ({report['clock']} clock), "
+                    f"{report['repeats']} runs, % above the optimum; cold = OR-Tools defaults + GLS")
+    for c in ("instance", "optimum", "ours mean", "ours best", "ours ms p50/max (cpu)", "cold mean", "cold best",
+              "cold ms p50/max (cpu)"):
         t.add_column(c, justify="right")
     for r in report["tsplib"]:
         o, c = r["ours"], r["cold"]
         t.add_row(r["instance"], str(r["optimum"]), f"{o['gap_mean']:.2f}%", f"{o['gap_best']:.2f}%",
-                  f"{o['ms_p50']:.1f}/{o['ms_max']:.1f}", f"{c['gap_mean']:.2f}%", f"{c['gap_best']:.2f}%",
-                  f"{c['ms_p50']:.1f}/{c['ms_max']:.1f}")
+                  f"{o['ms_p50']:.1f}/{o['ms_max']:.1f} ({o['cpu_ms_p50']:.1f})", f"{c['gap_mean']:.2f}%",
+                  f"{c['gap_best']:.2f}%", f"{c['ms_p50']:.1f}/{c['ms_max']:.1f} ({c['cpu_ms_p50']:.1f})")
     console.print(t)
 
 
@@ -162,7 +174,7 @@ def main(argv: list[str]) -> int:
     started = time.perf_counter()
     optima = read_optima(TSPLIB / "optimal-lengths.txt")
     report = {
-        "time_limit_ms": args.time_limit_ms, "reference_ms": args.reference_ms, "steps": args.steps,
+        "time_limit_ms": args.time_limit_ms, "clock": args.clock, "reference_ms": args.reference_ms, "steps": args.steps,
         "repeats": args.repeats, "params": our_params(args).model_dump(), "seed": args.seed,
         "machine": platform.platform(), "python": platform.python_version(),
         "receding_horizon": [], "tsplib": [],

@@ -29,6 +29,15 @@ from services.sampler.utility import class_pixels, distance_to
 from tests.sampler import reference
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
+COLUMNS = [  # header, key, format
+    ("size", "size", "{}"), ("ours p50", "ours_p50_ms", "{:.2f}"), ("ours p95", "ours_p95_ms", "{:.2f}"),
+    ("ours CPU p50", "ours_cpu_p50_ms", "{:.2f}"), ("ours CPU p95", "ours_cpu_p95_ms", "{:.2f}"),
+    ("U only p50", "utility_only_p50_ms", "{:.2f}"), ("uniform p50", "uniform_p50_ms", "{:.2f}"),
+    ("ref p50", "reference_p50_ms", "{:.1f}"), ("ref p95", "reference_p95_ms", "{:.1f}"),
+    ("ref/ours", "ratio_p50", "{:.0f}x"), ("max |dU|", "max_abs_dU", "{:.1e}"), ("max |dP|", "max_abs_dP", "{:.1e}"),
+    ("max U", "max_U", "{:.0f}"), ("DT/frame", "distance_transforms_per_frame", "{:.1f}"),
+    ("ms/full DT", "ms_per_distance_transform_p50", "{:.2f}"),
+]
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -105,6 +114,14 @@ def timed(fn, *args) -> tuple[float, object]:
     return (time.perf_counter() - start) * 1e3, result
 
 
+def cpu_timed(fn, *args) -> tuple[float, float]:
+    """(wall ms, this thread's CPU ms): on a shared machine the CPU time leaves out the time the
+    thread waited for a core (OpenCV runs on the calling thread with one thread)."""
+    wall, cpu = time.perf_counter(), time.thread_time()
+    fn(*args)
+    return (time.perf_counter() - wall) * 1e3, (time.thread_time() - cpu) * 1e3
+
+
 def reference_select(labels, depth, classes, config: SamplerConfig, camera, rng: np.random.Generator):
     """The plain path: reference U, P = U / sum U, then numpy's weighted choice."""
     U = reference.utility(labels, depth, classes, config, depth_range(config, camera))
@@ -126,11 +143,13 @@ def bench_size(width: int, height: int, args: argparse.Namespace) -> dict:
     sampler = Sampler(config)
     for labels, depth, classes, camera in data[:2]:  # warm caches (role tables, allocator)
         sampler.select(labels, depth, classes, camera)
-    ours, u_only, uniform = [], [], []
+    ours, ours_cpu, u_only, uniform = [], [], [], []
     uniform_sampler = Sampler(config.updated({"mode": "uniform"}))
     for _ in range(args.repeats):
         for labels, depth, classes, camera in data:
-            ours.append(timed(sampler.select, labels, depth, classes, camera)[0])
+            wall, cpu = cpu_timed(sampler.select, labels, depth, classes, camera)
+            ours.append(wall)
+            ours_cpu.append(cpu)
             u_only.append(timed(sampler.utility_map, labels, depth, classes, camera)[0])
             uniform.append(timed(uniform_sampler.select, labels, depth, classes, camera)[0])
     first_class = (data[0][0] != data[0][0].flat[0]).view(np.uint8)  # cost hardly depends on the content
@@ -148,7 +167,8 @@ def bench_size(width: int, height: int, args: argparse.Namespace) -> dict:
     p = lambda xs, q: float(np.percentile(xs, q))  # noqa: E731
     return {
         "size": f"{width}x{height}", "source": source, "frames": len(data), "reference_frames": len(ref_ms),
-        "ours_p50_ms": p(ours, 50), "ours_p95_ms": p(ours, 95), "utility_only_p50_ms": p(u_only, 50),
+        "ours_p50_ms": p(ours, 50), "ours_p95_ms": p(ours, 95),
+        "ours_cpu_p50_ms": p(ours_cpu, 50), "ours_cpu_p95_ms": p(ours_cpu, 95), "utility_only_p50_ms": p(u_only, 50),
         "uniform_p50_ms": p(uniform, 50), "reference_p50_ms": p(ref_ms, 50), "reference_p95_ms": p(ref_ms, 95),
         "ratio_p50": p(ref_ms, 50) / p(ours, 50), "max_abs_dU": du, "max_abs_dP": dp,
         "distance_transforms_per_frame": float(np.mean([transforms_per_frame(sampler, d[0], d[2]) for d in data])),
@@ -166,15 +186,11 @@ def main(argv: list[str]) -> int:
            "cv2_threads": cv2.getNumThreads(), "loadavg_before": load_before, "loadavg_after": os.getloadavg()}
 
     table = Table(title=f"sampler: U + P + {SamplerConfig().m} samples per frame, ms (OpenCV threads {env['cv2_threads']})")
-    for col in ("size", "ours p50", "ours p95", "U only p50", "uniform p50", "ref p50", "ref p95", "ref/ours",
-                "max |dU|", "max |dP|", "DT/frame", "ms/DT"):
-        table.add_column(col, justify="right")
+    for header, _, _ in COLUMNS:
+        table.add_column(header, justify="right")
     for r in rows:
-        table.add_row(r["size"], *(f"{r[k]:.2f}" for k in ("ours_p50_ms", "ours_p95_ms", "utility_only_p50_ms",
-                      "uniform_p50_ms", "reference_p50_ms", "reference_p95_ms")), f"{r['ratio_p50']:.0f}x",
-                      f"{r['max_abs_dU']:.1e}", f"{r['max_abs_dP']:.1e}", f"{r['distance_transforms_per_frame']:.1f}",
-                      f"{r['ms_per_distance_transform_p50']:.2f}")
-    console = Console()
+        table.add_row(*(fmt.format(r[key]) for _, key, fmt in COLUMNS))
+    console = Console(width=200)
     console.print(table)
     console.print(f"frames: {rows[0]['source']}; load average before/after {load_before} / {env['loadavg_after']}")
     args.out.parent.mkdir(parents=True, exist_ok=True)

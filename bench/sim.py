@@ -6,6 +6,10 @@ Reference side by side: the same LiDAR scan through trimesh's ray API (the World
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # one core: no BLAS thread pool (before numpy loads)
+
 import argparse
 import json
 import time
@@ -27,9 +31,10 @@ def _p50(samples: list[float]) -> float:
 
 
 def _timed(fn, *args) -> float:
-    start = time.perf_counter()
+    """CPU seconds of the call: on a shared machine the wall clock also counts other processes' turns."""
+    start = time.process_time()
     fn(*args)
-    return time.perf_counter() - start
+    return time.process_time() - start
 
 
 def _reference_scan(world, sim: Simulator, pose: np.ndarray) -> None:
@@ -60,7 +65,8 @@ def component_costs(sim: Simulator, poses: np.ndarray) -> dict[str, float]:
 
 def measured_run(sim: Simulator, places: np.ndarray, seconds: float, rng: np.random.Generator) -> dict[str, float]:
     """Drive to random reachable goals for ``seconds`` of sim time: wall time per physics step and in all."""
-    step_s, goals, started, goal_id = [], 0, time.perf_counter(), 0
+    step_s, goals, goal_id = [], 0, 0
+    started, started_cpu = time.perf_counter(), time.process_time()
     while sim.time < seconds:
         if sim.nav.goal is None:
             st = sim.vehicle.state
@@ -70,13 +76,13 @@ def measured_run(sim: Simulator, places: np.ndarray, seconds: float, rng: np.ran
             goals += 1
             sim.on_goal(NavGoal(goal_id=goal_id, position=Vector3(x=pick[0], y=pick[1], z=pick[2])))
         lidar_due, camera_due = sim._lidar_due.next, sim._camera_due.next
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         sim.step()
         if sim.time + 1e-9 < min(lidar_due, camera_due):  # a step without a sensor: vehicle + navigation
-            step_s.append(time.perf_counter() - t0)
-    wall = time.perf_counter() - started
-    return {"step_ms": _p50(step_s), "run_sim_s": sim.time, "run_wall_s": wall, "measured_rtf": sim.time / wall,
-            "goals": goals, "distance_m": sim.metrics.distance}
+            step_s.append(time.process_time() - t0)
+    wall, cpu = time.perf_counter() - started, time.process_time() - started_cpu
+    return {"step_ms": _p50(step_s), "run_sim_s": sim.time, "run_wall_s": wall, "run_cpu_s": cpu,
+            "wall_rtf": sim.time / wall, "cpu_rtf": sim.time / cpu, "goals": goals, "distance_m": sim.metrics.distance}
 
 
 def bench_world(name: str, seconds: float, n_poses: int, seed: int) -> dict:
@@ -105,22 +111,27 @@ def _print(rows: list[dict]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title="sim_bridge cost per world (p50, one process)")
+    table = Table(title="sim_bridge cost per world (p50 CPU ms, one thread)")
     columns = [("world", "world", "{}"), ("faces", "faces", "{:,}"), ("lidar ms", "lidar_ms", "{:.2f}"),
                ("trimesh ms", "lidar_trimesh_ms", "{:.2f}"), ("x", "lidar_speedup", "{:.1f}"),
                ("rgb-d ms", "camera_ms", "{:.2f}"), ("step ms", "step_ms", "{:.3f}"), ("map ms", "grid_update_ms", "{:.2f}"),
-               ("replan ms", "replan_ms", "{:.2f}"), ("est. RTF", "estimated_rtf", "{:.1f}"), ("run RTF", "measured_rtf", "{:.1f}")]
+               ("replan ms", "replan_ms", "{:.2f}"), ("est. RTF", "estimated_rtf", "{:.1f}"), ("run RTF", "cpu_rtf", "{:.1f}"),
+               ("wall RTF", "wall_rtf", "{:.1f}")]
     for title, *_ in columns:
         table.add_column(title, justify="right")
     for row in rows:
         row["lidar_speedup"] = row["lidar_trimesh_ms"] / row["lidar_ms"]
         table.add_row(*(fmt.format(row[key]) for _, key, fmt in columns))
-    Console().print(table)
-    print("est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 20 Hz x step + 1 Hz x replan); "
-          "run RTF = sim time / wall time of a run to random goals; goal >= 10")
+    Console(width=200).print(table)
+    print("est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 20 Hz x step + 1 Hz x replan), CPU time;\n"
+          "run RTF = sim time / CPU time of a run to random goals (wall RTF: / wall time, includes waiting for a "
+          "shared core); goal >= 10")
 
 
 def main(argv: list[str] | None = None) -> int:
+    import cv2
+
+    cv2.setNumThreads(1)
     p = argparse.ArgumentParser(prog="sge bench sim", description=__doc__.splitlines()[0])
     p.add_argument("--worlds", nargs="+", default=list(DEFAULT_WORLDS))
     p.add_argument("--seconds", type=float, default=20.0, help="sim time of the measured run per world")

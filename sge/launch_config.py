@@ -91,10 +91,10 @@ def to_native_path(container_path: str) -> Path:
 
 
 def native_env(service: ServiceSpec, router_listen: str = NATIVE_ROUTER_LISTEN) -> dict[str, str]:
-    """Environment a natively launched process needs beyond its config file."""
+    """Environment beyond the config file: the router listens where the services connect to."""
     if service.name == ROUTER.name:
         return {"SGE_ROUTER_LISTEN": json.dumps([router_listen])}
-    return {}
+    return {f"SGE_{service.name.upper()}_ZENOH__CONNECT": json.dumps([router_listen])}
 
 
 def client_env(service: ServiceSpec, endpoint: str = f"tcp/router:{ROUTER_PORT}") -> dict[str, str]:

@@ -73,7 +73,7 @@ class SimConfig(ServiceSettings):
     world: str = "box"  # generator name (sim_bridge.worlds) or a mesh file path
     seed: int = 0
     real_time_factor: float = Field(1.0, gt=0)
-    physics_dt: float = Field(0.05, gt=0, le=0.2)
+    physics_dt: float = Field(0.1, gt=0, le=0.2)  # s; POSE_GT at 10 Hz, sensors on multiples of it
     metrics_rate_hz: float = 1.0
     nav_status_rate_hz: float = 1.0
     max_sim_time: float = 0.0  # s; 0 = until stopped

@@ -144,22 +144,27 @@ class HeightGrid:
         weights = self._lengths * (flat_cost[self._rows] + flat_cost[self._indices]) / 2
         graph = sp.csr_matrix((weights, self._indices, self._indptr), shape=(self.n**2, self.n**2))
         s_flat = int(start[0] * self.n + start[1])
-        dist, pred = dijkstra(graph, directed=True, indices=s_flat, return_predecessors=True)
-        reachable = np.nonzero(np.isfinite(dist))[0]
-        cells = np.column_stack([reachable // self.n, reachable % self.n])
-        gap = np.linalg.norm(self.centres(cells) - np.asarray(goal_xy, float), axis=1)
-        if self.inside(self.to_index(goal_xy)):
+        goal_xy = np.asarray(goal_xy, float)
+        if not self.inside(self.to_index(goal_xy)):  # towards it: least path cost plus the rest straight
+            pred, reachable, dist, gap = self._search(graph, s_flat, goal_xy, np.inf)
+            k = int(np.argmin(dist * self.cell + gap))
+            return self._walk_back(pred, s_flat, int(reachable[k]), float(gap[k]))
+        # a disc of 2.5 × the straight distance first (most goals), the whole window if that fails
+        straight = np.linalg.norm(goal_xy - np.asarray(start_xy, float)) / self.cell
+        for limit in (2.5 * straight + 20, np.inf):
+            pred, reachable, dist, gap = self._search(graph, s_flat, goal_xy, limit)
             near = gap <= tolerance
-            if not near.any():
-                return None
-            # the reachable cell nearest the goal, unless a much shorter path ends almost as close
-            score = dist[reachable[near]] * self.cell + 4 * gap[near]
-            target = reachable[near][np.argmin(score)]
-            target_gap = 0.0
-        else:
-            k = int(np.argmin(dist[reachable] * self.cell + gap))
-            target, target_gap = reachable[k], float(gap[k])
-        return self._walk_back(pred, s_flat, int(target), target_gap)
+            if near.any():  # the reachable cell nearest the goal, unless a much shorter path ends almost as close
+                k = np.argmin(dist[near] * self.cell + 4 * gap[near])
+                return self._walk_back(pred, s_flat, int(reachable[near][k]), 0.0)
+        return None
+
+    def _search(self, graph, start: int, goal_xy: np.ndarray, limit: float):
+        """Dijkstra from the start: predecessors, reachable cells, their path cost and distance to the goal."""
+        dist, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True, limit=limit)
+        reachable = np.nonzero(np.isfinite(dist))[0]
+        centres = self.centres(np.column_stack([reachable // self.n, reachable % self.n]))
+        return pred, reachable, dist[reachable], np.linalg.norm(centres - goal_xy, axis=1)
 
     def _free_start(self, cost: np.ndarray, start: np.ndarray) -> np.ndarray:
         """A robot pushed into its own lethal zone may still drive out of it."""

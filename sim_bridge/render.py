@@ -38,7 +38,7 @@ MISS = -1
 class SparsePattern:
     samples: np.ndarray  # flat indices of the pixels always cast
     between: np.ndarray  # flat indices of the others
-    neighbours: np.ndarray  # (len(between), 4) flat indices of the samples around each
+    neighbours: tuple[np.ndarray, ...]  # four arrays: flat index of each sample around each ``between`` pixel
 
     @classmethod
     def for_image(cls, width: int, height: int) -> SparsePattern:
@@ -48,47 +48,45 @@ class SparsePattern:
         v, u = np.meshgrid(np.arange(height), np.arange(width), indexing="ij")
         sample = is_row[v] & is_col[u]
         bu, bv = u[~sample], v[~sample]
-        left = np.where(is_col[bu], bu, bu - 1)
-        right = np.where(is_col[bu], bu, bu + 1)
-        up = np.where(is_row[bv], bv, bv - 1)
-        down = np.where(is_row[bv], bv, bv + 1)
-        neighbours = np.column_stack([up * width + left, up * width + right, down * width + left, down * width + right])
+        left, right = np.where(is_col[bu], bu, bu - 1), np.where(is_col[bu], bu, bu + 1)
+        up, down = np.where(is_row[bv], bv, bv - 1), np.where(is_row[bv], bv, bv + 1)
+        corners = (up * width + left, up * width + right, down * width + left, down * width + right)
         flat = v * width + u
-        return cls(flat[sample], flat[~sample], neighbours)
+        return cls(flat[sample], flat[~sample], tuple(c.astype(np.intp) for c in corners))
 
 
-def trace(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: float, pattern: SparsePattern | None):
+def trace(world: World, origin: np.ndarray, dirs: np.ndarray, dirs_soa, max_range: float,
+          pattern: SparsePattern | None):
     """(range float32, plane group int32 or MISS) per ray; ``pattern`` None casts every ray."""
     planes = world.planes
     if pattern is None:
         ranges, faces = world.cast(origin, dirs, max_range)
         return ranges, np.where(faces >= 0, planes.face_group[np.maximum(faces, 0)], MISS).astype(np.int32)
-    n = len(dirs)
-    ranges = np.full(n, np.inf, np.float32)
-    group = np.full(n, MISS, np.int32)
-    r, f = world.cast(origin, dirs[pattern.samples], max_range)
-    ranges[pattern.samples] = r
-    group[pattern.samples] = np.where(f >= 0, planes.face_group[np.maximum(f, 0)], MISS)
-    around = group[pattern.neighbours]
-    same = (around == around[:, :1]).all(axis=1)
-    g = around[:, 0]
-    plane = same & (g >= 0)
-    plane[plane] = planes.valid[g[plane]]
-    idx, gp = pattern.between[plane], g[plane]
+    ranges = np.full(len(dirs), np.inf, np.float32)
+    group = np.full(len(dirs), MISS, np.int32)
+    _cast_into(world, origin, dirs, pattern.samples, max_range, ranges, group)
+    a, b, c, d = (group[k] for k in pattern.neighbours)
+    same = (a == b) & (a == c) & (a == d)
+    plane = same & (a >= 0)
+    plane[plane] = planes.valid[a[plane]]
+    idx, g = pattern.between[plane], a[plane]
     local = (np.asarray(origin, float) - world._offset).astype(np.float32)
-    nx, ny, nz = (c[gp] for c in planes.normal)
-    along = nx * dirs[idx, 0] + ny * dirs[idx, 1] + nz * dirs[idx, 2]
+    nx, ny, nz = (n[g] for n in planes.normal)
+    along = nx * dirs_soa[0][idx] + ny * dirs_soa[1][idx] + nz * dirs_soa[2][idx]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (planes.offset[gp] - (nx * local[0] + ny * local[1] + nz * local[2])) / along
+        t = (planes.offset[g] - (nx * local[0] + ny * local[1] + nz * local[2])) / along
     exact = (np.abs(along) > 1e-3) & (t > 0) & (t <= max_range)
-    ranges[idx[exact]], group[idx[exact]] = t[exact], gp[exact]
-    cast_mask = ~(same & (g == MISS))
-    cast_mask[np.nonzero(plane)[0][exact]] = False
-    rest = pattern.between[cast_mask]
-    r, f = world.cast(origin, dirs[rest], max_range)
-    ranges[rest] = r
-    group[rest] = np.where(f >= 0, planes.face_group[np.maximum(f, 0)], MISS)
+    ranges[idx[exact]], group[idx[exact]] = t[exact], g[exact]
+    undecided = ~same
+    undecided[np.nonzero(plane)[0][~exact]] = True
+    _cast_into(world, origin, dirs, pattern.between[undecided], max_range, ranges, group)
     return ranges, group
+
+
+def _cast_into(world: World, origin, dirs, idx, max_range, ranges, group) -> None:
+    r, f = world.cast(origin, dirs[idx], max_range)
+    ranges[idx] = r
+    group[idx] = np.where(f >= 0, world.planes.face_group[np.maximum(f, 0)], MISS)
 
 
 def _hash(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -105,31 +103,41 @@ def _unit(h: np.ndarray, shift: int = 0) -> np.ndarray:
     return ((h >> shift) & 0xFFFF).astype(np.float32) * np.float32(1 / 65536.0) - np.float32(0.5)
 
 
-def shade(world: World, origin, dirs, ranges, group, noise_sigma: float, noise) -> np.ndarray:
-    """(N, 3) uint8: class colour × world-fixed texture × Lambert (two-sided), a little haze; sky elsewhere."""
+def sky(dirs_z: np.ndarray) -> list[np.ndarray]:
+    """Sky colour per ray, one array per channel: horizon haze fading to blue overhead."""
+    t = np.clip(dirs_z * 2 + 0.3, 0, 1)
+    return [SKY_HAZE[k] + t * (PALETTE_RGB[0, k] - SKY_HAZE[k]) for k in range(3)]
+
+
+def _group_colours(world: World, origin) -> list[np.ndarray]:
+    """Per plane group, its class colour under Lambert lighting from the side the camera sees."""
+    planes = world.planes
+    local = (np.asarray(origin, float) - world._offset).astype(np.float32)
+    n = planes.normal
+    cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
+    camera_side = n[0] * local[0] + n[1] * local[1] + n[2] * local[2] >= planes.offset
+    lambert = 0.4 + 0.6 * np.maximum(0, np.where(camera_side, cos_sun, -cos_sun))
+    return [PALETTE_RGB[planes.cls, k] * lambert for k in range(3)]
+
+
+def shade(world: World, origin, dirs_soa, ranges, group, sky_rgb, noise_sigma: float, noise):
+    """((N, 3) uint8, (N,) labels): class colour × Lambert × world-fixed texture, a little haze; sky elsewhere."""
     planes = world.planes
     hit = group >= 0
-    g = np.maximum(group, 0)
+    g = np.where(hit, group, 0)
     r = np.where(hit, ranges, np.float32(0))
     cls = np.where(hit, planes.cls[g], np.uint8(0))
-    local = (np.asarray(origin, float) - world._offset).astype(np.float32)
-    d = [np.ascontiguousarray(dirs[:, k]) for k in range(3)]
-    p = [local[k] + d[k] * r for k in range(3)]
-    n = [c[g] for c in planes.normal]
-    cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
-    towards_camera = (n[0] * d[0] + n[1] * d[1] + n[2] * d[2]) < 0
-    lambert = 0.4 + 0.6 * np.maximum(0, np.where(towards_camera, cos_sun, -cos_sun))
-    grain = _unit(_hash(*(np.floor(c * 12).astype(np.int32) for c in p)))
-    coarse = _hash(*(np.floor(c * 1.5).astype(np.int32) for c in p))
-    tone = (1 + GRAIN_AMP[cls] * grain + BLOTCH_AMP[cls] * _unit(coarse)) * lambert
-    tint = 1 + 0.12 * _unit(coarse, 16)
-    clear = np.exp(-r / HAZE_M)
-    sky_t = np.clip(d[2] * 2 + 0.3, 0, 1)
+    o = np.asarray(origin, np.float32)
+    # world-fixed lattice, shifted half a cell off the metre grid where generated floors and walls lie
+    fine = [np.floor((o[k] + dirs_soa[k] * r) * np.float32(12) + np.float32(0.5)).astype(np.int32) for k in range(3)]
+    coarse = _hash(*(f >> 3 for f in fine))  # cells of 8/12 m
+    tone = 1 + GRAIN_AMP[cls] * _unit(_hash(*fine)) + BLOTCH_AMP[cls] * _unit(coarse)
+    clear = np.exp(r * np.float32(-1 / HAZE_M))
+    base = _group_colours(world, origin)
     out = np.empty((len(r), 3), np.uint8)
     for k in range(3):
-        sky = SKY_HAZE[k] + sky_t * (PALETTE_RGB[0, k] - SKY_HAZE[k])
-        colour = PALETTE_RGB[cls, k] * (tone * tint if k == 1 else tone)
-        channel = np.where(hit, sky + clear * (colour - sky), sky)
+        colour = base[k][g] * (tone * (1 + 0.12 * _unit(coarse, 16)) if k == 1 else tone)
+        channel = np.where(hit, sky_rgb[k] + clear * (colour - sky_rgb[k]), sky_rgb[k])
         if noise is not None and noise_sigma > 0:
             channel += noise.normal(len(channel)) * np.float32(noise_sigma)
         out[:, k] = np.clip(channel, 0, 255)

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from schemas.geometry import Pose
 from sim_bridge.config import CameraSettings, LidarSettings
-from sim_bridge.render import SparsePattern, shade, trace
+from sim_bridge.render import SparsePattern, shade, sky, trace
 from sim_bridge.world import World
 
 
@@ -107,6 +107,7 @@ class Camera:
         self.mount = Pose.from_matrix(base_T_optical)
         self._noise: _NoiseBank | None = None
         self.pattern = SparsePattern.for_image(s.width, s.height) if s.sparse else None
+        self._sky_cache: tuple[bytes, list[np.ndarray]] = (b"", [])
 
     def world_T_optical(self, world_T_base: np.ndarray) -> np.ndarray:
         return world_T_base @ self.base_T_optical
@@ -130,12 +131,20 @@ class Camera:
         s = self.settings
         t = self.world_T_optical(world_T_base)
         dirs = rotate(self.dirs, t[:3, :3])
-        ranges, group = trace(world, t[:3, 3], dirs, s.render_range, self.pattern)
+        soa = [np.ascontiguousarray(dirs[:, k]) for k in range(3)]
+        ranges, group = trace(world, t[:3, 3], dirs, soa, s.render_range, self.pattern)
         noise = self._noise_bank(rng)
-        rgb, labels = shade(world, t[:3, 3], dirs, ranges, group, s.rgb_noise, noise)
+        rgb, labels = shade(world, t[:3, 3], soa, ranges, group, self._sky(t, soa[2]), s.rgb_noise, noise)
         depth = self._depth(ranges, group >= 0, noise)
         shape = (s.height, s.width)
         return CameraFrame(rgb.reshape(*shape, 3), depth.reshape(shape), labels.reshape(shape))
+
+    def _sky(self, world_T_optical: np.ndarray, dirs_z: np.ndarray) -> list[np.ndarray]:
+        """The sky only depends on the rays' elevation: the same for every yaw of a level vehicle."""
+        key = np.round(world_T_optical[2, :3], 6).tobytes()
+        if self._sky_cache[0] != key:
+            self._sky_cache = (key, sky(dirs_z))
+        return self._sky_cache[1]
 
     def _noise_bank(self, rng: np.random.Generator | None) -> _NoiseBank | None:
         if rng is None:

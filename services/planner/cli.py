@@ -28,6 +28,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     solve.add_argument("--time-limit-ms", type=float, default=50.0)
     solve.add_argument("--solution-limit", type=int, help="deterministic budget instead of the time limit")
     solve.add_argument("--first-solution", choices=FirstSolution.__args__, default=SolverSettings().first_solution)
+    solve.add_argument("--clock", choices=["wall", "cpu"], default="wall",
+                       help="what the time limit counts: wall-clock time, or this thread's CPU time")
     solve.add_argument("--show-tour", action="store_true", help="print the tour (TSPLIB node numbers) first")
     return parser.parse_args(argv)
 
@@ -49,7 +51,8 @@ def main(argv: list[str]) -> int:
         print("sge tsp: --time-limit-ms and --solution-limit must be positive", file=sys.stderr)
         return 2
     settings = SolverSettings(
-        time_limit_ms=args.time_limit_ms, solution_limit=args.solution_limit, first_solution=args.first_solution
+        time_limit_ms=args.time_limit_ms, solution_limit=args.solution_limit, first_solution=args.first_solution,
+        budget_clock=args.clock,
     )
     try:
         tour, length, ms = solve_instance(args.file, args.closed, settings)

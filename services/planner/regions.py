@@ -29,15 +29,14 @@ class ExploredRegion:
     def __len__(self) -> int:
         return len(self._keys)
 
-    def update(self, voxel_size: float, voxels: np.ndarray, full: bool) -> bool:
-        """Merge (or, when ``full``, replace by) these voxels; True when the voxel size changed."""
-        resized = self.voxel_size is not None and voxel_size != self.voxel_size
-        if full or resized:
+    def update(self, voxel_size: float, voxels: np.ndarray, full: bool) -> None:
+        """Merge (or, when ``full``, replace by) these voxels; a new voxel size starts the set afresh."""
+        if full or (self.voxel_size is not None and voxel_size != self.voxel_size):
             self._keys.clear()
         self.voxel_size = voxel_size
-        in_range = np.all(np.abs(np.asarray(voxels, dtype=np.int64)) < _OFFSET, axis=1) if len(voxels) else []
-        self._keys.update(pack(np.asarray(voxels)[in_range]).tolist())
-        return resized
+        voxels = np.asarray(voxels, dtype=np.int64).reshape(-1, 3)
+        in_range = np.all(np.abs(voxels) < _OFFSET, axis=1)
+        self._keys.update(pack(voxels[in_range]).tolist())
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         points = np.asarray(points, dtype=float).reshape(-1, 3)
@@ -54,17 +53,17 @@ class ExploredRegion:
 class TabooRegions:
     """Axis-aligned cubes (centre, half size) that forbid waypoints until their expiry time."""
 
-    def __init__(self, centres=None, half_sizes=None, expires=None):
-        self.centres = np.zeros((0, 3)) if centres is None else np.asarray(centres, dtype=float).reshape(-1, 3)
-        self.half_sizes = np.zeros(0) if half_sizes is None else np.asarray(half_sizes, dtype=float).ravel()
-        self.expires = np.zeros(0) if expires is None else np.asarray(expires, dtype=float).ravel()
+    def __init__(self, centres=(), half_sizes=(), expires=()):
+        self.replace(centres, half_sizes, expires)
 
     def __len__(self) -> int:
         return len(self.centres)
 
     def replace(self, centres, half_sizes, expires) -> None:
         """The supervisor sends the whole list each time: it replaces ours."""
-        self.__init__(np.array(centres), np.array(half_sizes), np.array(expires))
+        self.centres = np.array(centres, dtype=float).reshape(-1, 3)
+        self.half_sizes = np.array(half_sizes, dtype=float).ravel()
+        self.expires = np.array(expires, dtype=float).ravel()
 
     def contains(self, points: np.ndarray, now: float) -> np.ndarray:
         points = np.asarray(points, dtype=float).reshape(-1, 3)

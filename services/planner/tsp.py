@@ -46,7 +46,7 @@ class SolverSettings(BaseModel):
     # CPU time, as if the solver had a core to itself (benchmarks on a shared machine); checked by
     # a callback that costs 10-20 % of the search, with a wall-clock cap of 20 x the limit.
     budget_clock: Literal["wall", "cpu"] = "wall"
-    first_solution: FirstSolution = "PATH_CHEAPEST_ARC"
+    first_solution: FirstSolution = "CHRISTOFIDES"  # the best cold start measured (bench/planner.py)
     metaheuristic: Metaheuristic = "GUIDED_LOCAL_SEARCH"
     gls_lambda: float = Field(0.1, gt=0)  # guided_local_search_lambda_coefficient
     use_full_propagation: bool = False

@@ -65,7 +65,7 @@ class SamplerConfig(ServiceSettings):
 
     debug: bool = False  # publish the Fig. 3 panels on SAMPLER_DEBUG
     pair_tolerance_s: float = Field(default=1e-3, ge=0)  # labels and depth belong to one frame
-    pair_queue: int = Field(default=4, ge=1)  # unpaired labels / depth images kept of each
+    pair_queue: int = Field(default=16, ge=1)  # unpaired images kept of each: covers labels ~0.5 s late at 30 Hz
     max_pose_age_s: float = Field(default=0.1, ge=0)  # pose lookup tolerance around the frame stamp
     pose_buffer: int = Field(default=200, ge=1)
     max_pending_frames: int = Field(default=2, ge=0)  # sampled frames waiting for their pose

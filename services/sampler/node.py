@@ -79,20 +79,17 @@ class SamplerNode(Node):
         queue.append(msg)
         while len(queue) > self.config.pair_queue:
             old = queue.popleft()
-            self.counters[f"dropped_unpaired_{what}"] += 1
-            self.log.warning("dropped %s at %.3f: no matching image arrived", what, old.stamp)
+            self._drop(f"dropped_unpaired_{what}", old.stamp, f"no image to pair the {what} with arrived")
 
     def _frame(self, labels: LabelImage, depth: DepthImage) -> None:
         if self.camera is None:
-            self.counters["dropped_no_camera_info"] += 1
-            self.log.warning("dropped frame at %.3f: no camera info yet", labels.stamp)
+            self._drop("dropped_no_camera_info", labels.stamp, "no camera info yet")
             return
         try:
             with self.timings.stage("select"):
                 selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera)
         except SamplerError as e:
-            self.counters[e.counter] += 1
-            self.log.warning("dropped frame at %.3f: %s", labels.stamp, e)
+            self._drop(e.counter, labels.stamp, str(e))
             return
         self._note_inputs(selection, labels)
         header = Header(stamp=labels.stamp, frame_id="world", seq=labels.header.seq)
@@ -102,7 +99,7 @@ class SamplerNode(Node):
             self.bus.publish(SAMPLER_DEBUG, RgbImage(header=header.model_copy(update={"frame_id": "camera"}), data=panels))
         if selection.empty:
             self.counters["empty_candidates"] += 1
-            self.log.info("no candidates at %.3f: %s", labels.stamp, selection.reason)
+            self.log.debug("no candidates at %.3f: %s", labels.stamp, selection.reason)
             self.bus.publish(CANDIDATES, _candidates(header, np.zeros((0, 3)), selection))
             return
         self.pending.append(Pending(header, selection, self.camera))
@@ -121,16 +118,26 @@ class SamplerNode(Node):
                 continue
             self.pending.remove(p)
             s = p.selection
-            with self.timings.stage("project"):
-                points = pixels_to_world(s.pixels, s.depth, p.camera, pose)
+            try:
+                with self.timings.stage("project"):
+                    points = pixels_to_world(s.pixels, s.depth, p.camera, pose)
+            except ValueError as e:  # a pose or mount whose quaternion is not a rotation
+                self._drop("dropped_bad_pose", p.header.stamp, str(e))
+                continue
             self.bus.publish(CANDIDATES, _candidates(p.header, points, s))
         while len(self.pending) > self.config.max_pending_frames:
             p = self.pending.popleft()
             self._drop_stale(p, StalePose("newer frames are waiting"))
 
     def _drop_stale(self, p: Pending, e: StalePose) -> None:
-        self.counters["dropped_stale_pose"] += 1
-        self.log.warning("dropped frame at %.3f: %s", p.header.stamp, e)
+        self._drop("dropped_stale_pose", p.header.stamp, str(e))
+
+    def _drop(self, counter: str, stamp: float, why: str) -> None:
+        """Count every drop; log the 1st, 10th, 100th... of each kind so a 30 Hz stream does not flood."""
+        self.counters[counter] += 1
+        n = self.counters[counter]
+        if n == 10 ** int(np.log10(n)):
+            self.log.warning("dropped frame at %.3f (%s #%d): %s", stamp, counter, n, why)
 
     def _note_inputs(self, s: Selection, labels: LabelImage) -> None:
         if s.unknown_present:

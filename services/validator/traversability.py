@@ -6,6 +6,9 @@ Per cell the lowest and highest return. From those, derived layers (recomputed o
 - obstacle: a cell with returns more than ``obstacle_height`` above that ground (plus the rise the
   slope limit allows across one cell, since where in a cell a return lies is unknown);
 - steep: a ground cell whose central-difference slope in any of four directions exceeds the limit.
+
+A batch of candidates is classified lazily, on the cells around each candidate only (footprint.py);
+``classify_full`` derives the layers on the whole window, the reference the lazy path must equal.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from services.validator.config import TraversabilitySettings
+from services.validator.footprint import LazyFlags, Stencil, slope_limits
 
 OK, UNOBSERVED, OBSTACLE, SLOPE, OFF_GROUND = "", "unobserved", "obstacle", "slope", "off_ground"
 
@@ -53,6 +57,11 @@ class TraversabilityMap:
         self._ground_footprint = dist <= settings.ground_radius + 1e-9
         self._ground_cone = -self._tan * dist  # erosion subtracts it: min(zmin_j + tan * d_ij)
         self._robot_offsets = disk_offsets(settings.robot_radius / settings.cell_size)
+        self._k = max(1, int(round(settings.slope_baseline / settings.cell_size)))
+        self._limits = slope_limits(self._k, settings.cell_size, self._tan)
+        self._obstacle_above = settings.obstacle_height + self._tan * settings.cell_size * np.sqrt(2.0)
+        stencil = Stencil.build(self._robot_offsets, self._k, self._ground_footprint, self._ground_cone)
+        self._lazy = LazyFlags(stencil, self._obstacle_above, self._limits)
 
     def cells_of(self, xy: np.ndarray) -> np.ndarray:
         return np.floor(xy / self.s.cell_size).astype(np.int64) - self.origin
@@ -74,18 +83,20 @@ class TraversabilityMap:
     def insert(self, points: np.ndarray, robot: np.ndarray) -> int:
         """Add a world-frame scan; returns how many points landed in the window."""
         self.follow(robot)
-        pts = points[np.all(np.isfinite(points), axis=1)].astype(np.float64)
-        horizontal = np.hypot(pts[:, 0] - robot[0], pts[:, 1] - robot[1])
-        below_clearance = pts[:, 2] - robot[2] <= self.s.overhead_clearance + self.s.overhead_ratio * horizontal
-        pts = pts[below_clearance]
-        cells = self.cells_of(pts[:, :2])
-        inside = np.all((cells >= 0) & (cells < self.n), axis=1)
-        flat = cells[inside, 0] * self.n + cells[inside, 1]
-        z = pts[inside, 2]
+        x, y, z = (np.asarray(points[:, i], dtype=np.float64) for i in range(3))
+        with np.errstate(invalid="ignore"):
+            horizontal = np.hypot(x - robot[0], y - robot[1])
+            keep = z - robot[2] <= self.s.overhead_clearance + self.s.overhead_ratio * horizontal
+        keep &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+        cx = np.floor(x[keep] / self.s.cell_size).astype(np.int64) - self.origin[0]
+        cy = np.floor(y[keep] / self.s.cell_size).astype(np.int64) - self.origin[1]
+        inside = (cx >= 0) & (cx < self.n) & (cy >= 0) & (cy < self.n)
+        flat = cx[inside] * self.n + cy[inside]
+        z = z[keep][inside]
         np.minimum.at(self.zmin.reshape(-1), flat, z)
         np.maximum.at(self.zmax.reshape(-1), flat, z)
         self._layers = None
-        return int(inside.sum())
+        return len(flat)
 
     def layers(self) -> Layers:
         if self._layers is None:
@@ -97,44 +108,54 @@ class TraversabilityMap:
         ground = ndimage.grey_erosion(
             self.zmin, footprint=self._ground_footprint, structure=self._ground_cone, mode="constant", cval=np.inf
         )
-        slack = self._tan * self.s.cell_size * np.sqrt(2.0)
         with np.errstate(invalid="ignore"):
-            obstacle = observed & (self.zmax - ground > self.s.obstacle_height + slack)
+            obstacle = observed & (self.zmax - ground > self._obstacle_above)
         ground_z = np.where(observed & ~obstacle, self.zmin, np.nan)
         return Layers(observed, self.zmin, obstacle, self._steep(ground_z))
 
     def _steep(self, ground_z: np.ndarray) -> np.ndarray:
-        k = max(1, int(round(self.s.slope_baseline / self.s.cell_size)))
+        k, n = self._k, self.n
         padded = np.pad(ground_z, k, constant_values=np.nan)
-        n = self.n
         steep = np.zeros((n, n), dtype=bool)
-        for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        for dx, dy, limit in self._limits:
             ahead = padded[k + k * dx : k + k * dx + n, k + k * dy : k + k * dy + n]
             behind = padded[k - k * dx : k - k * dx + n, k - k * dy : k - k * dy + n]
-            run = 2 * k * self.s.cell_size * np.hypot(dx, dy)
             with np.errstate(invalid="ignore"):
-                steep |= np.abs(ahead - behind) > self._tan * run
+                steep |= np.abs(ahead - behind) > limit
         return steep
 
     def classify(self, points: np.ndarray) -> np.ndarray:
         """Reason per candidate ("" when traversable); candidates outside the window are unobserved."""
+        return self._reasons(points, self.near_lazy)
+
+    def classify_full(self, points: np.ndarray) -> np.ndarray:
+        """``classify`` from layers derived on the whole window (the reference; ~50x slower per batch)."""
+        return self._reasons(points, self.near_full)
+
+    def near_lazy(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(an obstacle, a steep cell) within the robot disc of each cell, from the cells around it only."""
+        return self._lazy.near(cells, self.zmin, self.zmax)
+
+    def near_full(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lay = self.layers()
+        foot = cells[:, None, :] + self._robot_offsets[None, :, :]
+        foot_in = np.all((foot >= 0) & (foot < self.n), axis=2)
+        fx, fy = np.clip(foot[..., 0], 0, self.n - 1), np.clip(foot[..., 1], 0, self.n - 1)
+        return np.any(lay.obstacle[fx, fy] & foot_in, axis=1), np.any(lay.steep[fx, fy] & foot_in, axis=1)
+
+    def _reasons(self, points: np.ndarray, near) -> np.ndarray:
         reasons = np.full(len(points), OK, dtype=object)
         if len(points) == 0:
             return reasons
         if self.origin is None:
             reasons[:] = UNOBSERVED if self.s.unobserved == "reject" else OK
             return reasons
-        lay = self.layers()
         cells = self.cells_of(points[:, :2])
         inside = np.all((cells >= 0) & (cells < self.n), axis=1)
         cx, cy = np.clip(cells[:, 0], 0, self.n - 1), np.clip(cells[:, 1], 0, self.n - 1)
-        own_observed = inside & lay.observed[cx, cy]
-        foot = cells[:, None, :] + self._robot_offsets[None, :, :]
-        foot_in = np.all((foot >= 0) & (foot < self.n), axis=2)
-        fx, fy = np.clip(foot[..., 0], 0, self.n - 1), np.clip(foot[..., 1], 0, self.n - 1)
-        near_obstacle = np.any(lay.obstacle[fx, fy] & foot_in, axis=1)
-        near_steep = np.any(lay.steep[fx, fy] & foot_in, axis=1)
-        off_ground = own_observed & (np.abs(points[:, 2] - lay.zmin[cx, cy]) > self.s.ground_tolerance)
+        own_observed = inside & np.isfinite(self.zmin[cx, cy])
+        near_obstacle, near_steep = near(cells)
+        off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > self.s.ground_tolerance)
         unobserved = ~own_observed & (self.s.unobserved == "reject")
         reasons[off_ground] = OFF_GROUND
         reasons[near_steep] = SLOPE

@@ -121,3 +121,12 @@ def test_cli_sigterm_stops_every_service(tmp_path, spawn):
     assert all(gone(pid) for pid in pids)
 
 
+
+
+def test_natively_the_services_join_the_router_the_launcher_starts():
+    specs = {s.name: s for s in topology(["odometry", "sim_bridge"], router_listen="tcp/127.0.0.1:4321")}
+    assert list(specs) == ["router", "odometry", "sim_bridge"]
+    assert specs["router"].env == {"SGE_ROUTER_LISTEN": '["tcp/127.0.0.1:4321"]'} and specs["router"].ready_port == 4321
+    assert specs["odometry"].env == {"SGE_ODOMETRY_ZENOH__CONNECT": '["tcp/127.0.0.1:4321"]'}
+    assert specs["sim_bridge"].env == {"SGE_SIM_BRIDGE_ZENOH__CONNECT": '["tcp/127.0.0.1:4321"]'}
+    assert [s.name for s in topology(["odometry"], router_listen=None)] == ["odometry"]

@@ -150,9 +150,10 @@ def test_same_seed_same_candidates():
         ("camera_size_mismatch", "dropped_size_mismatch"),
         ("no_camera_info", "dropped_no_camera_info"),
         ("stale_pose", "dropped_stale_pose"),
+        ("zero_quaternion", "dropped_bad_pose"),
     ],
 )
-def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case, counter):
+def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case, counter, caplog):
     rig = Rig()
     if case == "size_mismatch":
         rig.frame(1.0, depth=np.full((H, W - 1), 5.0, np.float32))
@@ -160,11 +161,15 @@ def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case
         rig.frame(1.0, labels=np.full((H + 2, W), 1, np.uint8), depth=np.full((H + 2, W), 5.0, np.float32))
     elif case == "no_camera_info":
         rig.frame(1.0, camera=False)
+    elif case == "zero_quaternion":
+        rig.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose(orientation={"w": 0.0})))
+        rig.frame(1.0, odom=False)
     else:
         rig.send(ODOM, Odometry(header=Header(stamp=0.0), pose=POSE))
         rig.frame(5.0, odom=False)
         rig.send(ODOM, Odometry(header=Header(stamp=6.0), pose=POSE))  # poses moved past the frame
     assert rig.counters[counter] == 1
+    assert f"({counter} #1)" in caplog.text
     assert rig.candidates == []
     rig.frame(10.0)
     assert [c.header.stamp for c in rig.candidates] == [10.0] and len(rig.candidates[0].points) == 8

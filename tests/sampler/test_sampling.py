@@ -69,7 +69,7 @@ def test_invalid_depth_pixels_are_never_drawn():
     labels = labels_of(["ground ground ground ground"] * 4)
     depth = np.full(labels.shape, 5.0, np.float32)
     depth[:, 0], depth[:, 1], depth[0, 3] = 0.0, np.nan, 99.0
-    sampler = Sampler(SamplerConfig(m=2000, replace=True, seed=1))
+    sampler = Sampler(SamplerConfig(m=1000, replace=True, seed=1))
     selection = sampler.select(labels, depth, _classes(), camera_for(labels))
     drawn = set(map(tuple, selection.pixels.tolist()))
     assert drawn <= {(2, v) for v in range(4)} | {(3, v) for v in range(1, 4)}

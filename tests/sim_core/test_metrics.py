@@ -61,5 +61,8 @@ def test_explorable_volume_is_cached_per_world(tmp_path, box):
     assert len(files) == 1 and json.loads(files[0].read_text())["explorable_volume"] == first
     files[0].write_text(json.dumps({"explorable_volume": 123.0}))
     assert explorable_volume(box, lidar, vehicle, tmp_path) == 123.0  # read back, not recomputed
-    # floor 20 x 20 m is 1,600 voxels; walls add a ring; nothing above 2 m
-    assert 1600 * 0.125 < first < 3000 * 0.125
+    # By hand: the 20 x 20 m floor is 40 x 40 voxel columns, the 2 m walls 4 x 40 columns of 4 voxels.
+    # Both lie on voxel boundaries (z = 0, x, y = ±10), where returns within noise fill two layers, and
+    # the boundary columns may add one at each end: at least one layer of each, at most two of 42.
+    voxels = first / 0.125
+    assert 40 * 40 + 4 * 40 * 4 <= voxels <= 2 * (42 * 42 + 4 * 42 * 4)

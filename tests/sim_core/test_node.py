@@ -73,7 +73,7 @@ def test_topics_stamps_and_rates(tmp_path):
     seen = {path for path, _ in log}
     assert seen == {t.path for t in TOPICS}
     stamps = {path: [s for p, s in log if p == path] for path in seen}
-    assert np.allclose(np.diff(stamps[POSE_GT.path]), 0.05)
+    assert np.allclose(np.diff(stamps[POSE_GT.path]), node.config.physics_dt)
     assert np.allclose(np.diff(stamps[LIDAR.path]), 0.2) and np.allclose(np.diff(stamps[RGB.path]), 0.2)
     assert not set(np.round(stamps[LIDAR.path], 3)) & set(np.round(stamps[RGB.path], 3))  # own stamps
     assert np.allclose(np.diff(stamps[METRICS.path]), 1.0)

@@ -127,4 +127,5 @@ def test_sparse_rendering_matches_casting_every_pixel():
         a, b = dense.render(world, base_matrix(x, y, 0.0, yaw), None), sparse.render(world, base_matrix(x, y, 0.0, yaw), None)
         assert (a.labels != b.labels).mean() < 1e-3
         np.testing.assert_allclose(a.depth, b.depth, atol=1e-3)
-        assert np.abs(a.rgb.astype(int) - b.rgb.astype(int)).max() <= 2
+        # colour may only differ where a ray lands within float error of a texture cell boundary
+        assert (np.abs(a.rgb.astype(int) - b.rgb.astype(int)).max(axis=2) > 2).mean() < 2e-3

@@ -1,0 +1,46 @@
+import os
+
+import numpy as np
+import pytest
+
+from services.planner.core import Planner, PlannerParams
+from services.planner.state import load_state, save_state
+
+
+def small_planner(points) -> Planner:
+    planner = Planner(PlannerParams(solution_limit=10, merge_radius=0))
+    planner.set_robot(np.array([1.0, 2.0, 0.0]))
+    planner.add_waypoints(np.array(points, dtype=float), np.array([0.3] * len(points)), stamp=4.0)
+    planner.update_explored(0.5, np.array([[100, 100, 0]]), full=False)
+    planner.solve()
+    return planner
+
+
+def test_state_round_trip(tmp_path):
+    planner = small_planner([[5, 0, 0], [9, 0, 0], [0, 7, 0]])
+    planner.remove([1])
+    save_state(planner, tmp_path / "p.npz", {"seq": 3})
+    restored = Planner(planner.params)
+    assert load_state(restored, tmp_path / "p.npz") == {"seq": 3}
+    assert [(w.id, w.point.tolist(), w.stamp) for w in restored.goals.waypoints()] == [
+        (0, [5.0, 0.0, 0.0], 4.0), (2, [0.0, 7.0, 0.0], 4.0)
+    ]
+    assert restored.goals.next_id == 3 and restored.order == planner.order
+    assert restored.explored.contains(np.array([[50.2, 50.2, 0.1]])).tolist() == [True]
+    np.testing.assert_array_equal(restored.goals.matrix.robot(), [1.0, 2.0, 0.0])
+
+
+def test_a_failed_write_keeps_the_previous_state(tmp_path, monkeypatch):
+    path = tmp_path / "p.npz"
+    save_state(small_planner([[5, 0, 0]]), path)
+
+    def crash(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", crash)
+    with pytest.raises(OSError):
+        save_state(small_planner([[5, 0, 0], [6, 6, 0]]), path)
+    monkeypatch.undo()
+    restored = Planner(PlannerParams())
+    load_state(restored, path)
+    assert len(restored.goals) == 1

@@ -1,0 +1,39 @@
+"""The whole distributed stack (every service its own process over Zenoh) against the in-memory run."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sge.mission.config import MissionConfig
+from sge.mission.memory import run_in_memory
+from sge.mission.report import summary
+
+WORLD, SEED, BUDGET = "box", 0, 240.0
+COVERAGE_TOLERANCE = 10.0  # percentage points: Zenoh runs are not bit-identical (wall-clock timing of solves)
+
+
+@pytest.mark.system
+def test_distributed_mission_completes_like_the_in_memory_run(tmp_path: Path) -> None:
+    results = tmp_path / "zenoh"
+    run = subprocess.run(
+        [sys.executable, "-m", "sge.cli", "run", "--world", WORLD, "--seed", str(SEED), "--budget", str(BUDGET),
+         "--rtf", "4", "--results", str(results)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr[-3000:]
+    zenoh = json.loads((results / "metrics.json").read_text())
+    for name in ("metrics.json", "trajectory.csv", "explored_volume.png", "map.png"):
+        assert (results / name).stat().st_size > 0, name
+    assert zenoh["transport"] == "zenoh"
+    assert zenoh["complete"], zenoh["end"]
+
+    mission = MissionConfig(world=WORLD, seed=SEED, budget_s=BUDGET, results_dir=tmp_path / "memory")
+    memory = summary(mission, run_in_memory(mission))
+    assert memory["complete"]
+    assert abs(zenoh["coverage"] - memory["coverage"]) <= COVERAGE_TOLERANCE, (zenoh["coverage"], memory["coverage"])
+    assert zenoh["latency"]["frames_measured"] > 0
