@@ -10,6 +10,7 @@ importable, else from the synthetic generator below; the table and the JSON say 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import platform
@@ -26,9 +27,9 @@ from schemas.classes import CLASS_ID, CLASSES
 from services.sampler.config import SamplerConfig
 from services.sampler.core import Sampler, depth_range
 from services.sampler.utility import class_pixels, distance_to
-from tests.sampler import reference
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
+REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "sampler" / "reference.py"
 COLUMNS = [  # header, key, format
     ("size", "size", "{}"), ("ours p50", "ours_p50_ms", "{:.2f}"), ("ours p95", "ours_p95_ms", "{:.2f}"),
     ("ours CPU p50", "ours_cpu_p50_ms", "{:.2f}"), ("ours CPU p95", "ours_cpu_p95_ms", "{:.2f}"),
@@ -51,6 +52,17 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("results/bench/sampler.json"))
     return p.parse_args(argv)
+
+
+def load_reference():
+    """The oracle lives with the tests (not an installed package): load it from its file."""
+    spec = importlib.util.spec_from_file_location("sampler_reference", REFERENCE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+reference = load_reference()
 
 
 def simulator_frames(n: int, width: int, height: int, seed: int):

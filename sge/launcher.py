@@ -258,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(sig, lambda signum, _frame: stop.set())
     rc = launcher.run(args.max_seconds, should_stop=stop.is_set)
     if launcher.failed:
-        print(f"sge launch: {launcher.failed} failed for good; stopped all services", file=sys.stderr)
+        tail = "\n".join(f"  {line}" for line in list(launcher.children[launcher.failed].last_lines)[-5:])
+        print(f"sge launch: {launcher.failed} failed for good; stopped all services. Its last lines:\n{tail}", file=sys.stderr)
     return rc
 
 

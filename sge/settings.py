@@ -36,7 +36,9 @@ class ServiceSettings(BaseSettings):
             if not isinstance(loaded, dict):
                 raise ValueError(f"{path}: expected a mapping at the top level, got {type(loaded).__name__}")
             values = loaded
-        return cls(**deep_merge(values, overrides))
+        # Merge onto the defaults, so a partial mapping (one entry of a table) keeps the rest of it.
+        defaults = cls.model_construct().model_dump()
+        return cls(**deep_merge(deep_merge(defaults, values), overrides))
 
     def updated(self, values: dict[str, Any]) -> Self:
         """A validated copy with ``values`` merged in (a run-time configuration message)."""

@@ -35,11 +35,44 @@ def voxel_keys(points: np.ndarray, voxel: float = VOXEL) -> np.ndarray:
     return np.unique((ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2])
 
 
+class VoxelSet:
+    """Voxels ever hit: a dense bit grid over the world's bounds when it fits, else a set of keys.
+    Both index a point by floor(p / voxel), so they count the same voxels."""
+
+    MAX_DENSE = 64_000_000
+
+    def __init__(self, bounds: np.ndarray | None = None, voxel: float = VOXEL):
+        self.voxel = voxel
+        self.keys: set[int] = set()
+        self.grid: np.ndarray | None = None
+        if bounds is not None:
+            self.lo = np.floor(np.asarray(bounds[0], float) / voxel).astype(np.int64) - 2
+            shape = np.floor(np.asarray(bounds[1], float) / voxel).astype(np.int64) + 3 - self.lo
+            if np.prod(shape) <= self.MAX_DENSE:
+                self.grid = np.zeros(shape, bool)
+
+    def add(self, points: np.ndarray) -> None:
+        if not len(points):
+            return
+        if self.grid is None:
+            self.keys.update(voxel_keys(points, self.voxel).tolist())
+            return
+        ijk = np.floor(np.asarray(points, float) / self.voxel).astype(np.int64) - self.lo
+        inside = np.all((ijk >= 0) & (ijk < self.grid.shape), axis=1)
+        if not inside.all():  # a return beyond the bounds (noise at the edge): keep it as a key
+            self.keys.update(voxel_keys(points[~inside], self.voxel).tolist())
+            ijk = ijk[inside]
+        self.grid[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
+
+    def __len__(self) -> int:
+        return len(self.keys) + (int(np.count_nonzero(self.grid)) if self.grid is not None else 0)
+
+
 class MetricsTracker:
-    def __init__(self, world: str, explorable_volume: float = 0.0):
+    def __init__(self, world: str, explorable_volume: float = 0.0, bounds: np.ndarray | None = None):
         self.world = world
         self.explorable_volume = explorable_volume
-        self.voxels: set[int] = set()
+        self.voxels = VoxelSet(bounds)
         self.distance = 0.0
         self.class_distance = np.zeros(len(CLASSES))
         self.first_motion: float | None = None
@@ -47,8 +80,7 @@ class MetricsTracker:
         self.trajectory: list[tuple] = []
 
     def add_returns(self, points_world: np.ndarray) -> None:
-        if len(points_world):
-            self.voxels.update(voxel_keys(points_world).tolist())
+        self.voxels.add(points_world)
 
     def on_pose(self, t: float, xyz, yaw: float, v: float, cls: int) -> None:
         p = np.asarray(xyz, float)
@@ -144,7 +176,7 @@ def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettin
     cells = np.floor((places[:, :2] - lo) / 0.5).astype(int)
     places = places[(cells[:, 0] % k == 0) & (cells[:, 1] % k == 0)]
     sensor = Lidar(lidar)
-    voxels: set[int] = set()
+    voxels = VoxelSet(world.bounds)
     for x, y, z in places:
         ranges, _, world_T_lidar, dirs = sensor.cast(world, base_matrix(x, y, z, 0.0))
         hit = np.isfinite(ranges) & (ranges >= lidar.min_range)
@@ -153,7 +185,7 @@ def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettin
         # boundaries fill two layers of voxels when measured, so they do here too
         spread = 3 * lidar.noise_sigma
         points = world_T_lidar[:3, 3] + np.concatenate([d * (r - spread), d * r, d * (r + spread)])
-        voxels.update(voxel_keys(points).tolist())
+        voxels.add(points)
     log.info("%s: %d reachable places at %.1f m, %d voxels", world.name, len(places), spacing, len(voxels))
     return len(voxels)
 

@@ -65,16 +65,16 @@ def trace(world: World, origin: np.ndarray, dirs: np.ndarray, dirs_soa, max_rang
     ranges = np.full(len(dirs), np.inf, np.float32)
     group = np.full(len(dirs), MISS, np.int32)
     _cast_into(world, origin, dirs, pattern.samples, max_range, ranges, group)
-    a, b, c, d = (group[k] for k in pattern.neighbours)
+    a, b, c, d = (np.take(group, k) for k in pattern.neighbours)
     same = (a == b) & (a == c) & (a == d)
     plane = same & (a >= 0)
-    plane[plane] = planes.valid[a[plane]]
+    plane[plane] = np.take(planes.valid, a[plane])
     idx, g = pattern.between[plane], a[plane]
     local = (np.asarray(origin, float) - world._offset).astype(np.float32)
-    nx, ny, nz = (n[g] for n in planes.normal)
-    along = nx * dirs_soa[0][idx] + ny * dirs_soa[1][idx] + nz * dirs_soa[2][idx]
+    nx, ny, nz = (np.take(n, g) for n in planes.normal)
+    along = nx * np.take(dirs_soa[0], idx) + ny * np.take(dirs_soa[1], idx) + nz * np.take(dirs_soa[2], idx)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (planes.offset[g] - (nx * local[0] + ny * local[1] + nz * local[2])) / along
+        t = (np.take(planes.offset, g) - (nx * local[0] + ny * local[1] + nz * local[2])) / along
     exact = (np.abs(along) > 1e-3) & (t > 0) & (t <= max_range)
     ranges[idx[exact]], group[idx[exact]] = t[exact], g[exact]
     undecided = ~same
@@ -86,7 +86,7 @@ def trace(world: World, origin: np.ndarray, dirs: np.ndarray, dirs_soa, max_rang
 def _cast_into(world: World, origin, dirs, idx, max_range, ranges, group) -> None:
     r, f = world.cast(origin, dirs[idx], max_range)
     ranges[idx] = r
-    group[idx] = np.where(f >= 0, world.planes.face_group[np.maximum(f, 0)], MISS)
+    group[idx] = np.where(f >= 0, np.take(world.planes.face_group, np.maximum(f, 0)), MISS)
 
 
 def _hash(i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -103,21 +103,21 @@ def _unit(h: np.ndarray, shift: int = 0) -> np.ndarray:
     return ((h >> shift) & 0xFFFF).astype(np.float32) * np.float32(1 / 65536.0) - np.float32(0.5)
 
 
-def sky(dirs_z: np.ndarray) -> list[np.ndarray]:
-    """Sky colour per ray, one array per channel: horizon haze fading to blue overhead."""
+def sky(dirs_z: np.ndarray) -> np.ndarray:
+    """(3, N) sky colour per ray: horizon haze fading to blue overhead."""
     t = np.clip(dirs_z * 2 + 0.3, 0, 1)
-    return [SKY_HAZE[k] + t * (PALETTE_RGB[0, k] - SKY_HAZE[k]) for k in range(3)]
+    return SKY_HAZE[:, None] + t[None, :] * (PALETTE_RGB[0] - SKY_HAZE)[:, None]
 
 
-def _group_colours(world: World, origin) -> list[np.ndarray]:
-    """Per plane group, its class colour under Lambert lighting from the side the camera sees."""
+def _group_colours(world: World, origin) -> np.ndarray:
+    """(3, G): per plane group, its class colour under Lambert light on the side the camera sees."""
     planes = world.planes
     local = (np.asarray(origin, float) - world._offset).astype(np.float32)
     n = planes.normal
     cos_sun = n[0] * SUN[0] + n[1] * SUN[1] + n[2] * SUN[2]
     camera_side = n[0] * local[0] + n[1] * local[1] + n[2] * local[2] >= planes.offset
     lambert = 0.4 + 0.6 * np.maximum(0, np.where(camera_side, cos_sun, -cos_sun))
-    return [PALETTE_RGB[planes.cls, k] * lambert for k in range(3)]
+    return PALETTE_RGB[planes.cls].T * lambert[None, :]
 
 
 def shade(world: World, origin, dirs_soa, ranges, group, sky_rgb, noise_sigma: float, noise):
@@ -126,19 +126,16 @@ def shade(world: World, origin, dirs_soa, ranges, group, sky_rgb, noise_sigma: f
     hit = group >= 0
     g = np.where(hit, group, 0)
     r = np.where(hit, ranges, np.float32(0))
-    cls = np.where(hit, planes.cls[g], np.uint8(0))
-    o = np.asarray(origin, np.float32)
-    # world-fixed lattice, shifted half a cell off the metre grid where generated floors and walls lie
-    fine = [np.floor((o[k] + dirs_soa[k] * r) * np.float32(12) + np.float32(0.5)).astype(np.int32) for k in range(3)]
-    coarse = _hash(*(f >> 3 for f in fine))  # cells of 8/12 m
-    tone = 1 + GRAIN_AMP[cls] * _unit(_hash(*fine)) + BLOTCH_AMP[cls] * _unit(coarse)
-    clear = np.exp(r * np.float32(-1 / HAZE_M))
-    base = _group_colours(world, origin)
-    out = np.empty((len(r), 3), np.uint8)
-    for k in range(3):
-        colour = base[k][g] * (tone * (1 + 0.12 * _unit(coarse, 16)) if k == 1 else tone)
-        channel = np.where(hit, sky_rgb[k] + clear * (colour - sky_rgb[k]), sky_rgb[k])
-        if noise is not None and noise_sigma > 0:
-            channel += noise.normal(len(channel)) * np.float32(noise_sigma)
-        out[:, k] = np.clip(channel, 0, 255)
-    return out, cls
+    cls = np.where(hit, np.take(planes.cls, g), np.uint8(0))
+    o = np.asarray(origin, np.float32) * np.float32(12) + np.float32(0.5)
+    # world-fixed lattice of 1/12 m, shifted half a cell off the metre grid where floors and walls lie
+    fine = [np.floor(o[k] + dirs_soa[k] * (r * np.float32(12))).astype(np.int32) for k in range(3)]
+    coarse = _hash(*(f >> 3 for f in fine))  # cells of 2/3 m
+    tone = 1 + np.take(GRAIN_AMP, cls) * _unit(_hash(*fine)) + np.take(BLOTCH_AMP, cls) * _unit(coarse)
+    colour = np.take(_group_colours(world, origin), g, axis=1) * tone  # np.take: 4x faster than [:, g]
+    colour[1] *= 1 + 0.12 * _unit(coarse, 16)
+    clear = np.exp(np.where(hit, ranges, np.float32(np.inf)) * np.float32(-1 / HAZE_M))  # misses: 0, sky only
+    rgb = sky_rgb + clear * (colour - sky_rgb)
+    if noise is not None and noise_sigma > 0:
+        rgb += noise.normal(rgb.size).reshape(rgb.shape) * np.float32(noise_sigma)
+    return np.ascontiguousarray(np.clip(rgb, 0, 255, out=rgb).astype(np.uint8).T), cls

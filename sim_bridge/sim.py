@@ -69,7 +69,7 @@ class Simulator:
         explorable = 0.0
         if c.explorable_volume:
             explorable = explorable_volume(self.world, c.lidar, c.vehicle, c.cache_dir)
-        self.metrics = MetricsTracker(self.world.name, explorable)
+        self.metrics = MetricsTracker(self.world.name, explorable, self.world.bounds)
         self.time = 0.0
         self.steps = 0
         self.seq: dict[str, int] = {}

@@ -5,12 +5,13 @@
 # Eq. (1) coefficients (paper defaults). Per-class c_a / c_b below override c_a / c_b.
 c_a: 3.0
 c_b: 5.0
+c_b_scale: 1.0              # multiplies every obstacle's c_b, per-class ones too (0: no obstacle term)
 c_c: 0.2
 c_d: 8.0
 m: 8
 baseline_value: 0.5
 
-roles:
+roles:                        # merged over the built-in table for these classes: list changes only
   none: ignore
   ground: traversable         # own c_a: {role: traversable, c_a: 2.0}; default the global c_a
   trail: traversable          # "favour the trail": {role: traversable, interest: true}
@@ -29,4 +30,4 @@ roles:
 unknown_class_role: ignore
 
 # Only for `sge sampler explain` (the service reads names from each LabelImage):
-# classes: [none, ground, trail, tunnel_floor, grass, vegetation, mud, rock, wall, door, tree_trunk, sign, ceiling]
+# class_names: [none, ground, trail, tunnel_floor, grass, vegetation, mud, rock, wall, door, tree_trunk, sign, ceiling]

@@ -72,9 +72,9 @@ def read_intrinsics(path: Path, shape: tuple[int, int]) -> CameraInfo:
 
 
 def read_roles(path: Path) -> tuple[SamplerConfig, list[str]]:
-    """The sampler's configuration keys (roles, coefficients...) plus an optional ``classes`` name list."""
+    """The sampler's configuration keys (roles, coefficients...) plus an optional ``class_names`` list."""
     data = read_mapping(path)
-    classes = data.pop("classes", None) or list(CLASSES)
+    classes = data.pop("class_names", None) or list(CLASSES)
     return SamplerConfig(**data), [str(c) for c in classes]
 
 
@@ -113,7 +113,7 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--labels", type=Path, required=True, help="label PNG (class ids, 8-bit) or .npy")
     e.add_argument("--depth", type=Path, required=True, help="16-bit PNG in millimetres or .npy in metres")
     e.add_argument("--intrinsics", type=Path, required=True, help="JSON/YAML: fx, fy, cx, cy or K")
-    e.add_argument("--roles", type=Path, required=True, help="YAML: roles, coefficients, optional classes")
+    e.add_argument("--roles", type=Path, required=True, help="YAML: roles, coefficients, optional class_names")
     e.add_argument("--out", type=Path, default=Path("sampler_explain"), help="output folder")
     e.add_argument("--seed", type=int, help="sampler seed (default: the roles file's, else 0)")
     e.add_argument("--m", type=int, help="pixels to sample (default: the roles file's, else 8)")

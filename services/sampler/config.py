@@ -1,6 +1,6 @@
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from sge.settings import ServiceSettings, service_config
 
@@ -50,11 +50,12 @@ class SamplerConfig(ServiceSettings):
     # Eq. (1) coefficients, paper defaults; per-class c_a / c_b in ``roles`` override c_a / c_b.
     c_a: float = Field(default=3.0, allow_inf_nan=False)
     c_b: float = Field(default=5.0, allow_inf_nan=False)
+    c_b_scale: float = Field(default=1.0, ge=0, allow_inf_nan=False)  # times every c_b_j (0: the "no c_b" ablation)
     c_c: float = Field(default=0.2, ge=0, allow_inf_nan=False)  # 1/pixel
     c_d: float = Field(default=8.0, allow_inf_nan=False)  # 1/m
     m: int = Field(default=8, ge=1, le=1000)  # pixels sampled per frame
     baseline_value: float = Field(default=0.5, ge=0, allow_inf_nan=False)
-    roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)
+    roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)  # merged over simulator_roles()
     unknown_class_role: ClassRole = ClassRole(role="ignore")  # names with no entry in ``roles``
 
     mode: Literal["utility", "uniform"] = "utility"  # uniform: every traversable pixel with valid depth
@@ -69,3 +70,9 @@ class SamplerConfig(ServiceSettings):
     max_pose_age_s: float = Field(default=0.1, ge=0)  # pose lookup tolerance around the frame stamp
     pose_buffer: int = Field(default=200, ge=1)
     max_pending_frames: int = Field(default=2, ge=0)  # sampled frames waiting for their pose
+
+    @field_validator("roles", mode="before")
+    @classmethod
+    def _over_the_simulator_table(cls, v: Any) -> Any:
+        """A partial table changes or adds classes; the simulator's others keep their roles."""
+        return {**simulator_roles(), **v} if isinstance(v, dict) else v

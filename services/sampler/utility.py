@@ -68,7 +68,7 @@ def role_table(classes: list[str] | tuple[str, ...], config: SamplerConfig) -> R
             base[i] = 0.0 if role.value is None else role.value
         elif role.role == "obstacle":
             obstacle_ids.setdefault(name, []).append(i)
-            obstacle_c_b[name] = config.c_b if role.c_b is None else role.c_b
+            obstacle_c_b[name] = config.c_b_scale * (config.c_b if role.c_b is None else role.c_b)
         if role.is_interest:
             interest.append(i)
     obstacles = tuple((tuple(ids), obstacle_c_b[name]) for name, ids in obstacle_ids.items())

@@ -53,27 +53,26 @@ class LazyFlags:
         self.obstacle_above = obstacle_above
         self.limits = [limit for _, _, limit in limits]
 
-    def near(self, cells: np.ndarray, zmin: np.ndarray, zmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(any obstacle, any steep cell) within the disc of each candidate cell, inside the grid only."""
-        st, n, m = self.st, zmin.shape[0], len(cells)
+    def near(self, cells: np.ndarray, zmin: np.ndarray, zmax: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(any obstacle, any steep cell) within the disc of each candidate cell, inside the n x n window
+        only; ``zmin`` / ``zmax`` are the window padded by ``pad`` unobserved cells (inf / -inf)."""
+        st, m = self.st, len(cells)
         near_obstacle, near_steep = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
         reach = int(np.abs(st.foot).max(initial=0))
         candidate = (cells >= -reach) & (cells < n + reach)
         sel = np.flatnonzero(candidate[:, 0] & candidate[:, 1])
         if len(sel) == 0:
             return near_obstacle, near_steep
-        zp = np.pad(zmin, st.pad, constant_values=np.inf)
-        width = zp.shape[1]
+        zp, width = zmin.reshape(-1), zmin.shape[1]
         q = cells[sel, None, :] + st.needed[None, :, :] + st.pad
         flat = q[..., 0] * width + q[..., 1]  # (s, Q)
-        zq = zp.ravel()[flat]
+        zq = zp[flat]
         observed = np.isfinite(zq)
         at = flat[observed]
         offsets = st.ground[:, 0] * width + st.ground[:, 1]
-        ground = (zp.ravel()[at[:, None] + offsets[None, :]] - st.structure[None, :]).min(axis=1)
-        xp = np.pad(zmax, st.pad, constant_values=-np.inf)
+        ground = (zp[at[:, None] + offsets[None, :]] - st.structure[None, :]).min(axis=1)
         obstacle = np.zeros(observed.shape, dtype=bool)
-        obstacle[observed] = xp.ravel()[at] - ground > self.obstacle_above
+        obstacle[observed] = zmax.reshape(-1)[at] - ground > self.obstacle_above
         ground_z = np.where(observed & ~obstacle, zq, np.nan)
         foot = cells[sel, None, :] + st.foot[None, :, :]
         foot_in = np.all((foot >= 0) & (foot < n), axis=2)
@@ -82,5 +81,5 @@ class LazyFlags:
             for j, limit in enumerate(self.limits):
                 steep |= np.abs(ground_z[:, st.ahead[:, j]] - ground_z[:, st.behind[:, j]]) > limit
         near_obstacle[sel] = np.any(obstacle[:, st.foot_at] & foot_in, axis=1)
-        near_steep[sel] = np.any(steep, axis=1)
+        near_steep[sel] = np.any(steep & foot_in, axis=1)
         return near_obstacle, near_steep

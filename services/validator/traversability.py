@@ -46,8 +46,6 @@ class TraversabilityMap:
         self.s = settings
         self.n = max(3, int(round(settings.window_size / settings.cell_size)))
         self.origin: np.ndarray | None = None
-        self.zmin = np.full((self.n, self.n), np.inf)
-        self.zmax = np.full((self.n, self.n), -np.inf)
         self._layers: Layers | None = None
         self._tan = np.tan(np.radians(settings.max_slope_deg))
         radius_cells = settings.ground_radius / settings.cell_size
@@ -62,6 +60,11 @@ class TraversabilityMap:
         self._obstacle_above = settings.obstacle_height + self._tan * settings.cell_size * np.sqrt(2.0)
         stencil = Stencil.build(self._robot_offsets, self._k, self._ground_footprint, self._ground_cone)
         self._lazy = LazyFlags(stencil, self._obstacle_above, self._limits)
+        # The grids live inside unobserved padding, so the lazy path gathers around any candidate without
+        # bounds checks; zmin and zmax are the window's views.
+        size, inner = self.n + 2 * stencil.pad, slice(stencil.pad, stencil.pad + self.n)
+        self._zmin_padded, self._zmax_padded = np.full((size, size), np.inf), np.full((size, size), -np.inf)
+        self.zmin, self.zmax = self._zmin_padded[inner, inner], self._zmax_padded[inner, inner]
 
     def cells_of(self, xy: np.ndarray) -> np.ndarray:
         return np.floor(xy / self.s.cell_size).astype(np.int64) - self.origin
@@ -75,8 +78,8 @@ class TraversabilityMap:
         shift = wanted - self.origin
         if np.all(shift == 0):
             return
-        self.zmin = _shifted(self.zmin, shift, np.inf)
-        self.zmax = _shifted(self.zmax, shift, -np.inf)
+        self.zmin[...] = _shifted(self.zmin, shift, np.inf)
+        self.zmax[...] = _shifted(self.zmax, shift, -np.inf)
         self.origin = wanted
         self._layers = None
 
@@ -91,10 +94,11 @@ class TraversabilityMap:
         cx = np.floor(x[keep] / self.s.cell_size).astype(np.int64) - self.origin[0]
         cy = np.floor(y[keep] / self.s.cell_size).astype(np.int64) - self.origin[1]
         inside = (cx >= 0) & (cx < self.n) & (cy >= 0) & (cy < self.n)
-        flat = cx[inside] * self.n + cy[inside]
+        pad, size = self._lazy.st.pad, self._zmin_padded.shape[1]
+        flat = (cx[inside] + pad) * size + (cy[inside] + pad)
         z = z[keep][inside]
-        np.minimum.at(self.zmin.reshape(-1), flat, z)
-        np.maximum.at(self.zmax.reshape(-1), flat, z)
+        np.minimum.at(self._zmin_padded.reshape(-1), flat, z)
+        np.maximum.at(self._zmax_padded.reshape(-1), flat, z)
         self._layers = None
         return len(flat)
 
@@ -134,7 +138,7 @@ class TraversabilityMap:
 
     def near_lazy(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(an obstacle, a steep cell) within the robot disc of each cell, from the cells around it only."""
-        return self._lazy.near(cells, self.zmin, self.zmax)
+        return self._lazy.near(cells, self._zmin_padded, self._zmax_padded, self.n)
 
     def near_full(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lay = self.layers()

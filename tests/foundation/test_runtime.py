@@ -1,5 +1,6 @@
 """The service runtime, through a real entry point: config precedence, bounded modes, SIGTERM, liveliness."""
 
+import os
 import signal
 import subprocess
 import time
@@ -31,8 +32,6 @@ def test_environment_beats_yaml_beats_defaults(tmp_path, monkeypatch):
     path.write_text(yaml.safe_dump({"robot": "from_file", "max_pose_age_s": 0.5, "zenoh": {"mode": "client"}}))
     monkeypatch.setenv("SGE_ODOMETRY_ROBOT", "from_env")
     monkeypatch.setenv("SGE_ODOMETRY_ZENOH__CONNECT", '["tcp/10.1.2.3:7447"]')
-    import os
-
     config = dump("--config", str(path), env=dict(os.environ))
     assert config["robot"] == "from_env"
     assert config["max_pose_age_s"] == 0.5

@@ -79,8 +79,8 @@ def utility(labels: np.ndarray, depth: np.ndarray, classes: list[str], config: S
     penalty = np.zeros(labels.shape)
     for name in {names[c] for c in np.unique(labels) if roles[c].role == "obstacle"}:
         ids = [i for i in range(256) if names[i] == name and roles[i].role == "obstacle"]
-        c_b = config.c_b if roles[ids[0]].c_b is None else roles[ids[0]].c_b
-        with np.errstate(divide="ignore"):
+        c_b = config.c_b_scale * (config.c_b if roles[ids[0]].c_b is None else roles[ids[0]].c_b)
+        with np.errstate(divide="ignore", invalid="ignore"):  # 0 or NaN on the class itself, not traversable
             penalty += c_b / distance_to(np.isin(labels, ids)) ** 2
 
     interest = np.isin(labels, [i for i in range(256) if roles[i].is_interest])

@@ -62,7 +62,7 @@ def test_roles_file_can_name_the_ids(frame, tmp_path):
     cv2.imwrite(str(tmp_path / "two.png"), labels)
     np.save(tmp_path / "two_depth.npy", np.full((2, 3), 4.0))
     roles = tmp_path / "roles.yaml"
-    roles.write_text(yaml.safe_dump({"classes": ["floor", "lava"], "roles": {"floor": "traversable", "lava": "obstacle"}}))
+    roles.write_text(yaml.safe_dump({"class_names": ["floor", "lava"], "roles": {"floor": "traversable", "lava": "obstacle"}}))
     argv = ["explain", "--labels", str(tmp_path / "two.png"), "--depth", str(tmp_path / "two_depth.npy"),
             "--intrinsics", str(folder / "K.json"), "--roles", str(roles), "--out", str(tmp_path / "o")]
     assert main(argv) == 0

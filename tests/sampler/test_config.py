@@ -37,6 +37,9 @@ def test_the_deploy_roles_file_is_the_default_table():
 def test_shorthand_partial_updates_and_rejections():
     c = SamplerConfig(roles={"floor": "traversable", "lava": {"role": "obstacle", "c_b": 9}})
     assert c.roles["floor"].role == "traversable" and c.roles["lava"].c_b == 9
+    partial = SamplerConfig(roles={"trail": {"role": "traversable", "interest": True}})
+    assert partial.roles["trail"].is_interest and partial.roles["ground"].role == "traversable"
+    assert set(partial.roles) == set(CLASSES)  # the rest of the simulator's table is kept
     favour = SamplerConfig().updated({"roles": {"trail": {"interest": True}}})
     assert favour.roles["trail"].role == "traversable" and favour.roles["trail"].is_interest
     for bad in ({"c_c": -1.0}, {"c_a": float("nan")}, {"roles": {"ground": "lava"}}, {"m": 0}, {"mode": "greedy"}):

@@ -55,6 +55,14 @@ def test_two_obstacle_classes_each_with_its_own_c_b_add_up(check):
     check(labels, 10.0, config, [expected])
 
 
+def test_c_b_scale_multiplies_every_obstacle_weight(check):
+    labels = labels_of(["rock ground ground ground wall"])
+    roles = {"wall": {"role": "obstacle", "c_b": 2.0}}
+    expected = [0] + [80 - 0.5 * (5 / (n * A) ** 2 + 2 / ((4 - n) * A) ** 2) for n in (1, 2, 3)] + [0]
+    check(labels, 10.0, cfg(c_a=0, c_b_scale=0.5, roles=roles), [expected])
+    check(labels, 10.0, cfg(c_a=0, c_b_scale=0.0, roles=roles), [[0, 80, 80, 80, 0]])
+
+
 def test_two_pixels_of_one_class_count_once_by_the_nearest(check):
     labels = labels_of(["rock ground ground rock"])
     check(labels, 10.0, cfg(c_a=0), [[0, 80 - 5 / A**2, 80 - 5 / A**2, 0]])

@@ -66,3 +66,17 @@ def test_explorable_volume_is_cached_per_world(tmp_path, box):
     # the boundary columns may add one at each end: at least one layer of each, at most two of 42.
     voxels = first / 0.125
     assert 40 * 40 + 4 * 40 * 4 <= voxels <= 2 * (42 * 42 + 4 * 42 * 4)
+
+
+def test_dense_and_sparse_voxel_stores_count_alike():
+    from sim_bridge.metrics import VoxelSet
+
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-4, 4, (5000, 3))  # the grid covers the bounds and a 1 m margin: [-3, 3.5)
+    points[:100] = np.round(points[:100] * 2) / 2  # on voxel boundaries
+    dense, sparse = VoxelSet(np.array([[-2.0, -2.0, -2.0], [2.0, 2.0, 2.0]])), VoxelSet()
+    for chunk in np.array_split(points, 7):
+        dense.add(chunk)
+        sparse.add(chunk)
+    assert dense.grid is not None and len(dense.keys) > 0  # points beyond the bounds fall back to keys
+    assert len(dense) == len(sparse) == len(np.unique(np.floor(points / 0.5), axis=0))

@@ -83,3 +83,31 @@ def test_lazy_layers_are_read_where_the_full_grid_has_them():
     m.insert(with_box(ground, 4.9, 0.0, 0.3, 0.5), np.zeros(3))
     edge = np.array([[5.1, 0.0, 0.0], [5.6, 0.0, 0.0], [-5.1, 0.0, 0.0]])
     assert m.classify(edge).tolist() == m.classify_full(edge).tolist() == ["obstacle", "", ""]
+
+
+def cell_centres(height, extent=5.0, cell=0.25):
+    """One return at the centre of every cell, so zmin = zmax = ``height(x, y)`` per cell."""
+    a = (np.arange(-extent / cell, extent / cell) + 0.5) * cell
+    x, y = (g.ravel() for g in np.meshgrid(a, a))
+    return np.stack([x, y, height(x, y)], axis=1)
+
+
+@pytest.mark.parametrize(("excess", "obstacle"), [(1e-9, True), (-1e-9, False)])
+def test_obstacle_rule_on_a_knife_edge(excess, obstacle):
+    """A step exactly the obstacle threshold above the ground the cone allows one cell away, +- 1e-9 m."""
+    tan = np.tan(np.radians(20.0))
+    threshold = 0.15 + tan * 0.25 * np.sqrt(2.0)
+    step = threshold + tan * 0.25 + excess
+    m = TraversabilityMap(TraversabilitySettings(robot_radius=0.0, max_slope_deg=20.0, obstacle_height=0.15))
+    m.insert(cell_centres(lambda x, y: np.where(x > 0, step, 0.0)), np.zeros(3))
+    cells = m.cells_of(np.array([[0.125, 0.125], [0.375, 0.125]]))
+    assert m.near_lazy(cells)[0].tolist() == m.near_full(cells)[0].tolist() == [obstacle, False]
+
+
+@pytest.mark.parametrize(("factor", "steep"), [(1 + 1e-9, True), (1 - 1e-9, False)])
+def test_slope_rule_on_a_knife_edge(factor, steep):
+    rise = np.tan(np.radians(20.0)) * factor
+    m = TraversabilityMap(TraversabilitySettings(robot_radius=0.0, max_slope_deg=20.0))
+    m.insert(cell_centres(lambda x, y: rise * x), np.zeros(3))
+    cells = m.cells_of(np.array([[1.125, 0.125]]))
+    assert m.near_lazy(cells)[1].tolist() == m.near_full(cells)[1].tolist() == [steep]
