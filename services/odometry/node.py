@@ -2,9 +2,9 @@ from schemas import PointCloud, PoseStamped
 from schemas.keys import LIDAR, ODOM, POSE_GT, REGISTERED_SCAN
 from services.odometry.config import OdometryConfig
 from services.odometry.core import odometry_from_pose, register
-from sge.pose_buffer import PoseBuffer, StalePose
 from sge.bus import Bus
 from sge.node import Node
+from sge.pose_buffer import PoseBuffer, StalePose
 
 
 class OdometryNode(Node):

@@ -55,7 +55,7 @@ class MemoryHub:
     def drain(self) -> None:
         while self._queue:
             key, payload = self._queue.popleft()
-            for pattern, topic, handler, owner in self._matching(key):
+            for _pattern, topic, handler, owner in self._matching(key):
                 if not owner.closed:
                     msg = owner._decode(topic, key, payload)
                     if msg is not None:

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from schemas import LabelImage, Plan, ValidatedWaypoints, WaypointCandidates
+from schemas import Plan, ValidatedWaypoints, WaypointCandidates
 from schemas.keys import CANDIDATES, LABELS, LABELS_GT, PLAN, WAYPOINTS
 from sge.bus import Bus
 
@@ -46,7 +46,7 @@ class LatencyProbe:
     def report(self) -> dict:
         frames = self.arrivals["frame"]
         rows = []
-        for stamp, planned in self.arrivals["planner"].items():
+        for stamp in self.arrivals["planner"]:
             marks = [frames.get(stamp)] + [self.arrivals[s].get(stamp) for s in STAGES]
             if all(m is not None for m in marks) and np.all(np.diff(marks) >= 0):
                 rows.append(np.diff(marks))

@@ -12,7 +12,7 @@ ABLATIONS: dict[str, dict[str, dict]] = {
     "no_taboo": {"supervisor": {"taboo_enabled": False}},
     "no_relocation": {"supervisor": {"relocation_enabled": False}},
     "no_ca": {"sampler": {"c_a": 0.0}},
-    "no_cb": {"sampler": {"c_b": 0.0}},
+    "no_cb": {"sampler": {"c_b_scale": 0.0}},
     "no_cd": {"sampler": {"c_d": 0.0}},
     # The trail is the object of interest, with slightly higher c_a and c_c (paper, Table III).
     "trail_interest": {"sampler": {"roles": {"trail": {"role": "traversable", "interest": True, "c_a": 4.0}},

@@ -1,0 +1,105 @@
+"""Per-pixel loops of the camera, compiled with numba: one pass over the image instead of ~100 numpy passes.
+
+Compiled on first use and cached next to this file (``cache=True``); deterministic like the numpy code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+MISS = -1
+MASK32 = np.uint64(0xFFFFFFFF)
+
+
+@njit(cache=True, nogil=True)
+def fill_between(group, ranges, corners, between, valid, nx, ny, nz, offset, dirs, local, max_range):
+    """Pixels between samples on one plane group take their exact ray-plane hit; between misses, a miss.
+    Returns the pixels that still need a ray (the samples around them disagree)."""
+    undecided = np.empty(len(between), np.int64)
+    count = 0
+    for i in range(len(between)):
+        a = group[corners[i, 0]]
+        same = a == group[corners[i, 1]] and a == group[corners[i, 2]] and a == group[corners[i, 3]]
+        p = between[i]
+        if same and a == MISS:
+            continue
+        if same and valid[a]:
+            along = nx[a] * dirs[p, 0] + ny[a] * dirs[p, 1] + nz[a] * dirs[p, 2]
+            if abs(along) > 1e-3:
+                t = (offset[a] - (nx[a] * local[0] + ny[a] * local[1] + nz[a] * local[2])) / along
+                if t > 0 and t <= max_range:
+                    ranges[p] = t
+                    group[p] = a
+                    continue
+        undecided[count] = p
+        count += 1
+    return undecided[:count]
+
+
+@njit(cache=True)
+def _hash(i, j, k):
+    """A well-mixed 32-bit value per integer lattice cell (texture fixed to the world)."""
+    h = (np.uint64(i & 0xFFFFFFFF) * np.uint64(2654435761)) & MASK32
+    h ^= (np.uint64(j & 0xFFFFFFFF) * np.uint64(805459861)) & MASK32
+    h ^= (np.uint64(k & 0xFFFFFFFF) * np.uint64(1274126177)) & MASK32
+    h ^= h >> np.uint64(13)
+    h = (h * np.uint64(2246822519)) & MASK32
+    h ^= h >> np.uint64(16)
+    return h
+
+
+@njit(cache=True)
+def _unit(h, shift):
+    """16 bits of a hash as a value in [-0.5, 0.5)."""
+    return ((h >> np.uint64(shift)) & np.uint64(0xFFFF)) / 65536.0 - 0.5
+
+
+@njit(cache=True, nogil=True)
+def shade(dirs, ranges, group, origin, local, nx, ny, nz, offset, group_cls, palette, grain_amp, blotch_amp,
+          sun, haze_m, sky_haze, noise, noise_sigma, rgb, labels):
+    """Colour and label of every pixel: class colour × Lambert light on the side the camera sees ×
+    world-fixed texture (a fine grain and coarse blotches, on a 1/12 m lattice shifted half a cell off the
+    metre grid where floors and walls lie), faded into the sky colour with distance."""
+    for p in range(len(ranges)):
+        dz = dirs[p, 2]
+        st = min(max(dz * 2.0 + 0.3, 0.0), 1.0)
+        g = group[p]
+        if g < 0:
+            labels[p] = 0
+            for c in range(3):
+                sky = sky_haze[c] + st * (palette[0, c] - sky_haze[c])
+                rgb[p, c] = min(max(sky + noise[3 * p + c] * noise_sigma, 0.0), 255.0)
+            continue
+        cls = group_cls[g]
+        labels[p] = cls
+        cos_sun = nx[g] * sun[0] + ny[g] * sun[1] + nz[g] * sun[2]
+        if nx[g] * local[0] + ny[g] * local[1] + nz[g] * local[2] < offset[g]:
+            cos_sun = -cos_sun  # the camera sees the face's back
+        lambert = 0.4 + 0.6 * max(cos_sun, 0.0)
+        r = ranges[p]
+        fi = np.int64(np.floor((origin[0] + dirs[p, 0] * r) * 12.0 + 0.5))
+        fj = np.int64(np.floor((origin[1] + dirs[p, 1] * r) * 12.0 + 0.5))
+        fk = np.int64(np.floor((origin[2] + dz * r) * 12.0 + 0.5))
+        coarse = _hash(fi >> 3, fj >> 3, fk >> 3)
+        tone = (1.0 + grain_amp[cls] * _unit(_hash(fi, fj, fk), 0) + blotch_amp[cls] * _unit(coarse, 0)) * lambert
+        clear = np.exp(-r / haze_m)
+        for c in range(3):
+            colour = palette[cls, c] * tone
+            if c == 1:
+                colour *= 1.0 + 0.12 * _unit(coarse, 16)
+            sky = sky_haze[c] + st * (palette[0, c] - sky_haze[c])
+            value = sky + clear * (colour - sky) + noise[3 * p + c] * noise_sigma
+            rgb[p, c] = min(max(value, 0.0), 255.0)
+
+
+@njit(cache=True, nogil=True)
+def depth(ranges, group, dirs_z, noise, dropout_draw, rel_sigma, dropout, depth_min, depth_max, out):
+    """Depth along the optical axis with relative noise and random dropout; 0 where there is no return."""
+    for p in range(len(ranges)):
+        z = 0.0
+        if group[p] >= 0 and dropout_draw[p] >= dropout:
+            z = ranges[p] * dirs_z[p] * (1.0 + noise[p] * rel_sigma)
+            if z < depth_min or z > depth_max:
+                z = 0.0
+        out[p] = z
