@@ -63,26 +63,38 @@ def component_costs(sim: Simulator, poses: np.ndarray) -> dict[str, float]:
             "grid_update_ms": _p50(grid_update), "replan_ms": _p50(replan)}
 
 
+def _clocked(fn, into: list[float]):
+    def wrapper(*args):
+        start = time.process_time()
+        out = fn(*args)
+        into.append(time.process_time() - start)
+        return out
+
+    return wrapper
+
+
 def measured_run(sim: Simulator, places: np.ndarray, seconds: float, rng: np.random.Generator) -> dict[str, float]:
-    """Drive to random reachable goals for ``seconds`` of sim time: wall time per physics step and in all."""
-    step_s, goals, goal_id = [], 0, 0
+    """Drive to random reachable goals for ``seconds`` of sim time: CPU per vehicle/navigation step and in all."""
+    command_s, vehicle_s = [], []
+    sim.nav.command = _clocked(sim.nav.command, command_s)
+    sim.vehicle.step = _clocked(sim.vehicle.step, vehicle_s)
+    goals, goal_id = 0, 0
     started, started_cpu = time.perf_counter(), time.process_time()
     while sim.time < seconds:
         if sim.nav.goal is None:
             st = sim.vehicle.state
             d = np.hypot(places[:, 0] - st.x, places[:, 1] - st.y)
-            pick = places[rng.choice(np.nonzero((d > 6) & (d < 18))[0])] if ((d > 6) & (d < 18)).any() else places[0]
+            fits = np.nonzero((d > 6) & (d < 18))[0]
+            pick = places[rng.choice(fits)] if len(fits) else places[0]
             goal_id += 1
             goals += 1
             sim.on_goal(NavGoal(goal_id=goal_id, position=Vector3(x=pick[0], y=pick[1], z=pick[2])))
-        lidar_due, camera_due = sim._lidar_due.next, sim._camera_due.next
-        t0 = time.process_time()
         sim.step()
-        if sim.time + 1e-9 < min(lidar_due, camera_due):  # a step without a sensor: vehicle + navigation
-            step_s.append(time.process_time() - t0)
     wall, cpu = time.perf_counter() - started, time.process_time() - started_cpu
-    return {"step_ms": _p50(step_s), "run_sim_s": sim.time, "run_wall_s": wall, "run_cpu_s": cpu,
-            "wall_rtf": sim.time / wall, "cpu_rtf": sim.time / cpu, "goals": goals, "distance_m": sim.metrics.distance}
+    step = np.add(command_s, vehicle_s)  # replanning (1 Hz) is in the tail, the p50 is the plain step
+    return {"step_ms": _p50(step), "run_sim_s": sim.time, "run_wall_s": wall, "run_cpu_s": cpu,
+            "wall_rtf": sim.time / wall, "cpu_rtf": sim.time / cpu, "goals": goals, "distance_m": sim.metrics.distance,
+            "collisions": sim.vehicle.collisions, "nav_results": dict(sim.nav.results)}
 
 
 def bench_world(name: str, seconds: float, n_poses: int, seed: int) -> dict:
@@ -123,7 +135,7 @@ def _print(rows: list[dict]) -> None:
         row["lidar_speedup"] = row["lidar_trimesh_ms"] / row["lidar_ms"]
         table.add_row(*(fmt.format(row[key]) for _, key, fmt in columns))
     Console(width=200).print(table)
-    print("est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 20 Hz x step + 1 Hz x replan), CPU time;\n"
+    print("est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 10 Hz x step + 1 Hz x replan), CPU time;\n"
           "run RTF = sim time / CPU time of a run to random goals (wall RTF: / wall time, includes waiting for a "
           "shared core); goal >= 10")
 

@@ -103,3 +103,40 @@ def depth(ranges, group, dirs_z, noise, dropout_draw, rel_sigma, dropout, depth_
             if z < depth_min or z > depth_max:
                 z = 0.0
         out[p] = z
+
+
+@njit(cache=True, nogil=True)
+def lidar_returns(ranges, faces, dirs, dirs_world, origin, noise, sigma, min_range, max_range, face_class, ray_time):
+    """Noisy returns within range: points in the lidar frame, time, points in the world, class, ray index."""
+    n = 0
+    for i in range(len(ranges)):
+        r = ranges[i] + noise[i] * sigma
+        if faces[i] >= 0 and r >= min_range and r <= max_range:
+            n += 1
+    points = np.empty((n, 3), np.float32)
+    world = np.empty((n, 3), np.float64)
+    time = np.empty(n, np.float32)
+    classes = np.empty(n, np.uint8)
+    ray = np.empty(n, np.int64)
+    k = 0
+    for i in range(len(ranges)):
+        r = ranges[i] + noise[i] * sigma
+        if faces[i] >= 0 and r >= min_range and r <= max_range:
+            for c in range(3):
+                points[k, c] = dirs[i, c] * r
+                world[k, c] = origin[c] + dirs_world[i, c] * np.float64(r)
+            time[k] = ray_time[i]
+            classes[k] = face_class[faces[i]]
+            ray[k] = i
+            k += 1
+    return points, time, world, classes, ray
+
+
+@njit(cache=True, nogil=True)
+def rotate(v, r):
+    """v @ r.T for (N, 3) float32 rows."""
+    out = np.empty(v.shape, np.float32)
+    for i in range(v.shape[0]):
+        for k in range(3):
+            out[i, k] = r[k, 0] * v[i, 0] + r[k, 1] * v[i, 1] + r[k, 2] * v[i, 2]
+    return out

@@ -8,8 +8,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from schemas.geometry import Pose
+from sim_bridge import kernels
 from sim_bridge.config import CameraSettings, LidarSettings
-from sim_bridge.render import SparsePattern, shade, sky, trace
+from sim_bridge.render import SparsePattern, shade, trace
 from sim_bridge.world import World
 
 
@@ -23,14 +24,8 @@ def base_matrix(x: float, y: float, z: float, yaw: float) -> np.ndarray:
 
 
 def rotate(v: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """v @ r.T for (N, 3) float32 rows, one output column at a time: numpy is slow on rows of three,
-    and a BLAS 3 × 3 product is slower still when OpenBLAS threads compete for the cores."""
-    r = r.astype(np.float32)
-    cols = [np.ascontiguousarray(v[:, k]) for k in range(3)]
-    out = np.empty(v.shape, np.float32)
-    for k in range(3):
-        out[:, k] = r[k, 0] * cols[0] + r[k, 1] * cols[1] + r[k, 2] * cols[2]
-    return out
+    """v @ r.T for (N, 3) float32 rows (a BLAS 3 × 3 product is slow when OpenBLAS threads share cores)."""
+    return kernels.rotate(np.ascontiguousarray(v, dtype=np.float32), np.ascontiguousarray(r, dtype=np.float32))
 
 
 @dataclass
@@ -57,6 +52,7 @@ class Lidar:
         self.dirs = dirs.astype(np.float32)
         self.ray_time = np.repeat(np.arange(s.columns) / s.columns / s.rate_hz, len(elevation)).astype(np.float32)
         self.mount = Pose.planar(0.0, 0.0, s.height)  # base_link -> lidar
+        self._zeros = np.zeros(len(self.dirs), np.float32)
 
     @property
     def rays(self) -> int:
@@ -70,14 +66,12 @@ class Lidar:
         return ranges, faces, world_T_lidar, dirs_world
 
     def scan(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> LidarScan:
+        s = self.settings
         ranges, faces, world_T_lidar, dirs_world = self.cast(world, world_T_base)
-        if rng is not None:
-            ranges = ranges + rng.standard_normal(len(ranges), dtype=np.float32) * np.float32(self.settings.noise_sigma)
-        keep = np.isfinite(ranges) & (ranges >= self.settings.min_range) & (ranges <= self.settings.max_range)
-        r = ranges[keep][:, None]
-        points = self.dirs[keep] * r
-        world_points = world_T_lidar[:3, 3] + dirs_world[keep].astype(np.float64) * r
-        return LidarScan(points, self.ray_time[keep], world_points, world.face_class[faces[keep]], np.nonzero(keep)[0])
+        noise = self._zeros if rng is None else rng.standard_normal(len(ranges), dtype=np.float32)
+        return LidarScan(*kernels.lidar_returns(ranges, faces, self.dirs, dirs_world, world_T_lidar[:3, 3], noise,
+                                                np.float32(s.noise_sigma), np.float32(s.min_range),
+                                                np.float32(s.max_range), world.face_class, self.ray_time))
 
 
 @dataclass
@@ -107,7 +101,8 @@ class Camera:
         self.mount = Pose.from_matrix(base_T_optical)
         self._noise: _NoiseBank | None = None
         self.pattern = SparsePattern.for_image(s.width, s.height) if s.sparse else None
-        self._sky_cache: tuple[bytes, list[np.ndarray]] = (b"", [])
+        self._zeros = np.zeros(3 * len(self.dirs), np.float32)  # noise-free renders
+        self._ones = np.ones(len(self.dirs), np.float32)
 
     def world_T_optical(self, world_T_base: np.ndarray) -> np.ndarray:
         return world_T_base @ self.base_T_optical
@@ -131,20 +126,19 @@ class Camera:
         s = self.settings
         t = self.world_T_optical(world_T_base)
         dirs = rotate(self.dirs, t[:3, :3])
-        soa = [np.ascontiguousarray(dirs[:, k]) for k in range(3)]
-        ranges, group = trace(world, t[:3, 3], dirs, soa, s.render_range, self.pattern)
+        ranges, group = trace(world, t[:3, 3], dirs, s.render_range, self.pattern)
+        n = len(ranges)
         noise = self._noise_bank(rng)
-        rgb, labels = shade(world, t[:3, 3], soa, ranges, group, self._sky(t, soa[2]), s.rgb_noise, noise)
-        depth = self._depth(ranges, group >= 0, noise)
+        if noise is None:
+            pixel_noise, depth_noise, draw = self._zeros[: 3 * n], self._zeros[:n], self._ones[:n]
+        else:
+            pixel_noise, depth_noise, draw = noise.normal(3 * n), noise.normal(n), noise.uniform(n)
+        rgb, labels = shade(world, t[:3, 3], dirs, ranges, group, pixel_noise, s.rgb_noise)
+        depth = np.empty(n, np.float32)
+        kernels.depth(ranges, group, self.dirs_z, depth_noise, draw, np.float32(s.depth_noise_rel),
+                      np.float32(s.dropout), np.float32(s.depth_min), np.float32(s.depth_max), depth)
         shape = (s.height, s.width)
         return CameraFrame(rgb.reshape(*shape, 3), depth.reshape(shape), labels.reshape(shape))
-
-    def _sky(self, world_T_optical: np.ndarray, dirs_z: np.ndarray) -> list[np.ndarray]:
-        """The sky only depends on the rays' elevation: the same for every yaw of a level vehicle."""
-        key = np.round(world_T_optical[2, :3], 6).tobytes()
-        if self._sky_cache[0] != key:
-            self._sky_cache = (key, sky(dirs_z))
-        return self._sky_cache[1]
 
     def _noise_bank(self, rng: np.random.Generator | None) -> _NoiseBank | None:
         if rng is None:
@@ -152,15 +146,6 @@ class Camera:
         if self._noise is None or self._noise.rng is not rng:
             self._noise = _NoiseBank(3 * len(self.dirs), rng)
         return self._noise
-
-    def _depth(self, ranges: np.ndarray, hit: np.ndarray, noise: _NoiseBank | None) -> np.ndarray:
-        s = self.settings
-        z = np.where(hit, ranges, np.float32(0)) * self.dirs_z
-        if noise is not None:
-            z *= 1 + noise.normal(len(z)) * np.float32(s.depth_noise_rel)
-            z[noise.uniform(len(z)) < s.dropout] = 0
-        z[(z < s.depth_min) | (z > s.depth_max)] = 0
-        return z
 
 
 class _NoiseBank:

@@ -91,7 +91,10 @@ class Supervisor:
         centre = self.robot if self.robot is not None else sensor
         if centre is None:
             raise InvalidInput("registered scan before any robot position")
-        fresh = self.explored.add_scan(np.asarray(points, dtype=np.float64), centre)
+        skipped = self.explored.skipped
+        fresh = self.explored.add_scan(np.asarray(points), centre)
+        if self.explored.skipped > skipped:
+            self.counters["explored_out_of_range"] += self.explored.skipped - skipped
         if len(fresh):
             self.out.explored.append(self.explored.update(fresh, self.now))
         if self.now - self.last_full_explored >= self.config.explored_full_period_s:

@@ -1,48 +1,116 @@
-"""The explored region: voxels that held registered-scan points within a radius of the robot."""
+"""The explored region: voxels that held registered-scan points within a radius of the robot.
+
+Voxels are kept as packed int64 keys (21 bits per axis, so indices in [-2^20, 2^20): +-1000 km at
+1 m voxels); a voxel outside that range is skipped and counted. Sorted keys order voxels like
+lexicographically sorted (x, y, z) rows, so updates list voxels in the order ``np.unique`` gives.
+For the state file the voxels are also kept in the order they were explored, as ready JSON text:
+a save appends nothing and re-encodes nothing.
+"""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 
 from schemas import ExploredUpdate, Header
+
+_BITS = 21
+_OFFSET = 1 << (_BITS - 1)
+_MASK = (1 << _BITS) - 1
+
+
+def pack(voxels: np.ndarray) -> np.ndarray:
+    v = np.asarray(voxels, dtype=np.int64).reshape(-1, 3) + _OFFSET
+    return (v[:, 0] << (2 * _BITS)) | (v[:, 1] << _BITS) | v[:, 2]
+
+
+def unpack(keys: np.ndarray) -> np.ndarray:
+    k = np.asarray(keys, dtype=np.int64)
+    return (np.stack([k >> (2 * _BITS), (k >> _BITS) & _MASK, k & _MASK], axis=1) - _OFFSET).astype(np.int32)
+
+
+def packable(voxels: np.ndarray) -> np.ndarray:
+    return np.all((voxels >= -_OFFSET) & (voxels < _OFFSET), axis=1)
 
 
 class ExploredRegion:
     def __init__(self, voxel_size: float, radius: float):
         self.voxel_size = voxel_size
         self.radius = radius
-        self.voxels: set[tuple[int, int, int]] = set()
+        self.keys: set[int] = set()
+        self.skipped = 0  # voxels outside the packable range, ever
+        self._rows_json: list[str] = []  # per batch of fresh voxels, its rows as JSON ("[1, 2, 3], [1, 2, 4]")
+        self._rows: list[np.ndarray] = []  # the same batches, (k, 3) int32
+        self._sorted: np.ndarray | None = None
 
     def add_scan(self, points: np.ndarray, robot: np.ndarray) -> np.ndarray:
         """Mark the voxels of points near the robot; returns the newly explored ones (k x 3)."""
-        pts = points[np.all(np.isfinite(points), axis=1)]
-        near = pts[np.linalg.norm(pts - robot, axis=1) <= self.radius]
+        near = self._near(points, np.asarray(robot, dtype=np.float64))
         if len(near) == 0:
             return np.zeros((0, 3), dtype=np.int32)
-        candidates = np.unique(np.floor(near / self.voxel_size).astype(np.int32), axis=0)
-        fresh = [v for v in map(tuple, candidates.tolist()) if v not in self.voxels]
-        self.voxels.update(fresh)
-        return np.array(fresh, dtype=np.int32).reshape(-1, 3)
+        voxels = np.floor(near / self.voxel_size).astype(np.int32)
+        ok = packable(voxels)
+        self.skipped += int(len(ok) - ok.sum())
+        keys = self.keys
+        fresh = [k for k in np.unique(pack(voxels[ok])).tolist() if k not in keys]
+        return self._add(fresh)
+
+    def _near(self, points: np.ndarray, robot: np.ndarray) -> np.ndarray:
+        """The points (float64) within ``radius``: a float32 squared-distance pass with a margin for its
+        rounding, then the exact float64 test on the few that pass (non-finite points never pass)."""
+        margin = 1e-3 * self.radius + 1e-5 * (float(np.abs(robot).max()) + self.radius)
+        with np.errstate(invalid="ignore", over="ignore"):
+            p32, r32 = np.asarray(points, dtype=np.float32), robot.astype(np.float32)
+            dx, dy, dz = (p32[:, i] - r32[i] for i in range(3))
+            maybe = dx * dx + dy * dy + dz * dz <= np.float32((self.radius + margin) ** 2)
+        near = np.asarray(points[maybe], dtype=np.float64)
+        return near[np.linalg.norm(near - robot, axis=1) <= self.radius]
+
+    def _add(self, fresh: list[int]) -> np.ndarray:
+        if not fresh:
+            return np.zeros((0, 3), dtype=np.int32)
+        self.keys.update(fresh)
+        voxels = unpack(np.array(fresh, dtype=np.int64))
+        self._rows.append(voxels)
+        self._rows_json.append(json.dumps(voxels.tolist())[1:-1])
+        self._sorted = None
+        return voxels
 
     def update(self, voxels: np.ndarray, now: float, full: bool = False) -> ExploredUpdate:
         return ExploredUpdate(
-            header=Header(stamp=now), voxel_size=self.voxel_size, voxels=voxels, full=full, total=len(self.voxels)
+            header=Header(stamp=now), voxel_size=self.voxel_size, voxels=voxels, full=full, total=len(self.keys)
         )
 
     def full_update(self, now: float) -> ExploredUpdate:
         return self.update(self.array(), now, full=True)
 
     def array(self) -> np.ndarray:
-        return np.array(sorted(self.voxels), dtype=np.int32).reshape(-1, 3)
+        """Every voxel, rows sorted lexicographically."""
+        if self._sorted is None:
+            self._sorted = unpack(np.sort(np.fromiter(self.keys, dtype=np.int64, count=len(self.keys)))).reshape(-1, 3)
+        return self._sorted
 
     def to_state(self) -> dict:
-        return {"voxel_size": self.voxel_size, "radius": self.radius, "voxels": self.array().tolist()}
+        """Voxels in the order they were explored (the order the state file has them in)."""
+        voxels = np.concatenate(self._rows) if self._rows else np.zeros((0, 3), dtype=np.int32)
+        return {"voxel_size": self.voxel_size, "radius": self.radius, "voxels": voxels.tolist()}
+
+    def state_json(self) -> str:
+        """``json.dumps(self.to_state())`` without re-encoding the voxels."""
+        head = json.dumps({"voxel_size": self.voxel_size, "radius": self.radius})[:-1]
+        return head + ', "voxels": [' + ", ".join(self._rows_json) + "]}"
 
     @classmethod
     def from_state(cls, state: dict) -> ExploredRegion:
         region = cls(state["voxel_size"], state["radius"])
-        region.voxels = set(map(tuple, state["voxels"]))
+        voxels = np.asarray(state["voxels"], dtype=np.int64).reshape(-1, 3)
+        ok = packable(voxels)
+        region.skipped = int(len(ok) - ok.sum())
+        keys = pack(voxels[ok]).tolist()
+        _, first = np.unique(keys, return_index=True)  # a file listing a voxel twice still holds it once
+        region._add([keys[i] for i in np.sort(first)])
         return region
 
     def __len__(self) -> int:
-        return len(self.voxels)
+        return len(self.keys)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -56,7 +56,7 @@ def as_tuple(v: np.ndarray) -> tuple[float, float, float]:
 
 
 def goal_to_state(goal: ActiveGoal | Target | None) -> dict | None:
-    return None if goal is None else asdict(goal)
+    return None if goal is None else {f.name: getattr(goal, f.name) for f in fields(goal)}  # asdict deep-copies: slow
 
 
 def goal_from_state(cls, state: dict | None):

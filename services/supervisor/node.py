@@ -21,8 +21,8 @@ from schemas.keys import (
 from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
 from services.supervisor.errors import ClockWentBack, StaleGoal, SupervisorError
-from services.supervisor.persistence import CorruptState, load_state, save_state
-from services.supervisor.snapshot import restore, to_state
+from services.supervisor.persistence import CorruptState, StateFiles
+from services.supervisor.snapshot import restore, to_state_parts
 from sge.bus import Bus
 from sge.node import Node
 
@@ -34,6 +34,7 @@ class SupervisorNode(Node):
 
     def __init__(self, bus: Bus, config: SupervisorConfig):
         super().__init__(bus, config)
+        self.files = None if config.state_dir is None else StateFiles(config.state_dir)
         self.core = self._load()
         self.resumed = self.core.goal_counter > 0
         self._last_progress: MissionProgress | None = None
@@ -50,14 +51,17 @@ class SupervisorNode(Node):
         self._announce()
 
     def _load(self) -> Supervisor:
-        if self.config.state_dir is None:
+        if self.files is None:
             return Supervisor(self.config, self.counters)
         try:
-            state = load_state(self.config.state_dir)
+            state = self.files.load()
         except CorruptState as e:
             self.counters["state_corrupt"] += 1
             self.log.error("starting a new mission, the saved state is unreadable: %s", e)
             state = None
+        if self.files.recent_unreadable:
+            self.counters["state_recent_unreadable"] += 1
+            self.log.warning("the recent state file is unreadable: resuming from the last durable state")
         if state is None:
             return Supervisor(self.config, self.counters)
         self.counters["state_restored"] += 1
@@ -79,6 +83,8 @@ class SupervisorNode(Node):
         self._persist(now=True)
 
     def reconfigure(self, config: SupervisorConfig) -> None:
+        if config.state_dir != (None if self.files is None else self.files.dir):
+            self.files = None if config.state_dir is None else StateFiles(config.state_dir)
         self.core.reconfigure(config)
         self._flush()
 
@@ -146,12 +152,13 @@ class SupervisorNode(Node):
             self._last_progress, self._last_progress_at = progress, self.core.now
 
     def _persist(self, now: bool) -> None:
-        if self.config.state_dir is None:
+        """``now``: a decision changed, write it durably at once; else at most every persist_period_s."""
+        if self.files is None:
             return
         if not now and self.core.now - self._last_save_at < self.config.persist_period_s:
             return
         try:
-            save_state(self.config.state_dir, to_state(self.core))
+            self.files.save(*to_state_parts(self.core), durable=now)
         except OSError as e:
             self.counters["state_save_failed"] += 1
             self.log.error("could not save the mission state: %s", e)

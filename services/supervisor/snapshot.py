@@ -16,6 +16,15 @@ from services.supervisor.taboo import TabooStore
 
 
 def to_state(sup: Supervisor) -> dict:
+    return {**small_state(sup), "explored": sup.explored.to_state()}
+
+
+def to_state_parts(sup: Supervisor) -> tuple[dict, dict[str, str]]:
+    """``to_state`` for the file: the explored set (the bulk of it) comes as its cached JSON text."""
+    return small_state(sup), {"explored": sup.explored.state_json()}
+
+
+def small_state(sup: Supervisor) -> dict:
     return {
         "state": str(sup.state),
         "now": sup.now,
@@ -33,7 +42,6 @@ def to_state(sup: Supervisor) -> dict:
         "last_full_explored": sup.last_full_explored,
         "reason": sup.reason,
         "taboo": sup.taboo.to_state(),
-        "explored": sup.explored.to_state(),
         "graph": sup.graph.to_state(),
     }
 

@@ -56,27 +56,44 @@ class TabooRegions:
 
 
 class ExploredVoxels:
-    """The supervisor's explored set, mirrored from its updates; a lookup is a set membership test."""
+    """The supervisor's explored set, mirrored from its updates as packed int64 keys (21 bits per axis,
+    the supervisor's packing); a lookup is a set membership test. A voxel beyond +-2^20 is never held."""
 
     def __init__(self, z_tolerance: float):
         self.z_tolerance = z_tolerance
         self.voxel_size: float | None = None
-        self.voxels: set[tuple[int, int, int]] = set()
+        self.keys: set[int] = set()
 
     def apply(self, msg: ExploredUpdate) -> None:
         if msg.full or msg.voxel_size != self.voxel_size:
-            self.voxels = set()
+            self.keys = set()
         self.voxel_size = msg.voxel_size
-        self.voxels.update(map(tuple, msg.voxels.tolist()))
+        voxels = np.asarray(msg.voxels, dtype=np.int64).reshape(-1, 3)
+        self.keys.update(_pack(voxels[_packable(voxels)]).tolist())
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        if self.voxel_size is None or not self.voxels or len(points) == 0:
+        if self.voxel_size is None or not self.keys or len(points) == 0:
             return np.zeros(len(points), dtype=bool)
         found = np.zeros(len(points), dtype=bool)
         for dz in (0.0, -self.z_tolerance, self.z_tolerance):
-            keys = np.floor((points + [0.0, 0.0, dz]) / self.voxel_size).astype(np.int64).tolist()
-            found |= np.fromiter((tuple(k) in self.voxels for k in keys), dtype=bool, count=len(keys))
+            voxels = np.floor((points + [0.0, 0.0, dz]) / self.voxel_size).astype(np.int64)
+            ok = _packable(voxels)
+            keys = _pack(np.where(ok[:, None], voxels, 0)).tolist()
+            found |= ok & np.fromiter((k in self.keys for k in keys), dtype=bool, count=len(keys))
         return found
 
     def __len__(self) -> int:
-        return len(self.voxels)
+        return len(self.keys)
+
+
+_BITS = 21
+_OFFSET = 1 << (_BITS - 1)
+
+
+def _packable(voxels: np.ndarray) -> np.ndarray:
+    return np.all((voxels >= -_OFFSET) & (voxels < _OFFSET), axis=1)
+
+
+def _pack(voxels: np.ndarray) -> np.ndarray:
+    v = voxels + _OFFSET
+    return (v[:, 0] << (2 * _BITS)) | (v[:, 1] << _BITS) | v[:, 2]

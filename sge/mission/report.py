@@ -54,8 +54,22 @@ def write_results(out: Path, mission: MissionConfig, record: MissionRecord, extr
         w.writerow(["t", "x", "y", "z"])
         w.writerows(record.trajectory)
     plot_volume(out / "explored_volume.png", record, mission)
-    plot_map(out / "map.png", record, mission)
+    plot_map(out / "map.png", record, mission, world_background(mission))
     return result
+
+
+def world_background(mission: MissionConfig):
+    """The world's classes seen from above, as the map's backdrop: (RGB image, extent)."""
+    from sim_bridge.palette import palette_array
+    from sim_bridge.view import floor_plan
+    from sim_bridge.worlds import load_world
+    from sim_bridge.worlds.topdown import top_down
+
+    world = load_world(mission.world, mission.seed)
+    raster = top_down(world, max_cells=250_000)
+    image = palette_array()[floor_plan(world, raster).T]
+    half = raster.resolution / 2
+    return image, (raster.xs[0] - half, raster.xs[-1] + half, raster.ys[0] - half, raster.ys[-1] + half)
 
 
 def plot_volume(path: Path, record: MissionRecord, mission: MissionConfig) -> None:
@@ -76,10 +90,11 @@ def plot_map(path: Path, record: MissionRecord, mission: MissionConfig, backgrou
     fig, ax = plt.subplots(figsize=(7, 7))
     if background is not None:
         image, extent = background
-        ax.imshow(image, extent=extent, origin="lower", alpha=0.6)
+        ax.imshow(image, extent=extent, origin="lower", alpha=0.55)
     if record.explored:
         v = np.array(sorted(record.explored), dtype=float) * record.explored_voxel
-        ax.scatter(v[:, 0], v[:, 1], s=2, color="tab:blue", alpha=0.25, label="explored (supervisor)")
+        ax.scatter(v[:, 0] + 0.5 * record.explored_voxel, v[:, 1] + 0.5 * record.explored_voxel, s=2,
+                   color="tab:blue", alpha=0.3, label="explored (supervisor)")
     if record.graph is not None and len(record.graph.edges):
         nodes = record.graph.nodes
         ax.add_collection(LineCollection(nodes[record.graph.edges][:, :, :2], colors="orange", linewidths=0.6))

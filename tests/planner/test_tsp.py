@@ -90,3 +90,19 @@ def test_a_starved_budget_still_returns_a_valid_route(rng):
         route = solve_path(cost, SolverSettings(time_limit_ms=0.01), start)
         assert sorted(route.order.tolist()) == list(range(1, 151))
         assert route.cost == route_cost(cost, route.order)
+
+
+def test_receding_horizon_keeps_a_valid_warm_started_plan(rng):
+    planner = Planner(PlannerParams(solution_limit=15, merge_radius=0, max_nodes=40))
+    planner.set_robot(np.zeros(3))
+    planner.add_waypoints(rng.uniform(-50, 50, (30, 3)), np.ones(30), stamp=0.0)
+    assert not planner.solve().warm  # nothing to start from yet
+    for step in range(15):
+        gone = rng.choice(planner.order, size=int(rng.integers(1, 4)), replace=False)
+        planner.set_robot(planner.goals.get(planner.order[0]).point)
+        planner.remove(gone.tolist())
+        planner.add_waypoints(rng.uniform(-50, 50, (3, 3)), np.ones(3), stamp=float(step + 1))
+        plan = planner.solve()
+        assert plan.warm
+        assert sorted(plan.ids) == sorted(w.id for w in planner.goals.waypoints())
+        assert len(set(plan.ids)) == len(plan.ids)

@@ -1,10 +1,13 @@
-"""The lazy classification (cells around the candidates only) against the full-grid one, on random scenes."""
+"""The fast paths against the plain ones: the lazy classification (cells around the candidates only)
+against the full-grid one on random scenes, the packed explored set against a set of tuples."""
 
 import numpy as np
 import pytest
 from validator_scenes import surface, with_box
 
+from schemas import ExploredUpdate
 from services.validator.config import TraversabilitySettings
+from services.validator.regions import ExploredVoxels
 from services.validator.traversability import OK, TraversabilityMap
 
 
@@ -111,3 +114,21 @@ def test_slope_rule_on_a_knife_edge(factor, steep):
     m.insert(cell_centres(lambda x, y: rise * x), np.zeros(3))
     cells = m.cells_of(np.array([[1.125, 0.125]]))
     assert m.near_lazy(cells)[1].tolist() == m.near_full(cells)[1].tolist() == [steep]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_explored_lookup_equals_a_set_of_tuples(seed):
+    rng = np.random.default_rng(seed)
+    size, tolerance = float(rng.choice([0.5, 1.0])), 0.3
+    voxels = rng.integers(-6, 6, (300, 3), dtype=np.int32)
+    explored = ExploredVoxels(tolerance)
+    explored.apply(ExploredUpdate(voxel_size=size, voxels=voxels[:200], full=True))
+    explored.apply(ExploredUpdate(voxel_size=size, voxels=voxels[200:]))
+    plain = set(map(tuple, voxels.tolist()))
+    points = rng.uniform(-6 * size, 6 * size, (2000, 3))
+    expected = [
+        any(tuple(np.floor((p + [0.0, 0.0, dz]) / size).astype(np.int64).tolist()) in plain for dz in (0.0, -tolerance, tolerance))
+        for p in points
+    ]
+    assert explored.contains(points).tolist() == expected and len(explored) == len(plain)
+    assert explored.contains(np.array([[1e9, 0.0, 0.0]])).tolist() == [False]  # beyond the packed range
