@@ -12,6 +12,7 @@ BENCHMARKS = {
     "planner": "bench.planner",
     "exploration": "bench.exploration",
     "latency": "bench.latency",
+    "manager": "bench.manager",
 }
 
 

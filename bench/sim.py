@@ -19,8 +19,8 @@ import numpy as np
 
 from schemas import NavGoal, Vector3
 from sim_bridge.config import SimConfig
-from sim_bridge.metrics import _spawn_xyz, reachable_cells
-from sim_bridge.sensors import base_matrix
+from sim_bridge.metrics import reachable_cells, spawn_point
+from sim_bridge.sensors import Camera, base_matrix
 from sim_bridge.sim import Simulator
 
 DEFAULT_WORLDS = ("box", "campus", "forest_trail", "mine", "indoor")
@@ -55,11 +55,14 @@ def component_costs(sim: Simulator, poses: np.ndarray) -> dict[str, float]:
     lidar = [_timed(sim.lidar.scan, world, m, rng) for m in mats]
     reference = [_timed(_reference_scan, world, sim, m) for m in mats[: max(3, len(mats) // 3)]]
     camera = [_timed(sim.camera.render, world, m, rng) for m in mats]
+    dense = Camera(sim.config.camera.model_copy(update={"sparse": False}))  # every pixel cast: the reference
+    dense_camera = [_timed(dense.render, world, m, rng) for m in mats[: max(3, len(mats) // 3)]]
     scans = [sim.lidar.scan(world, m, rng).world for m in mats]
     grid_update = [_timed(sim.nav.add_scan, s, sim.vehicle.state) for s in scans]
     start = sim.vehicle.state
     replan = [_timed(sim.nav.grid.plan, (start.x, start.y), p[:2], 0.75) for p in poses]
     return {"lidar_ms": _p50(lidar), "lidar_trimesh_ms": _p50(reference), "camera_ms": _p50(camera),
+            "camera_dense_ms": _p50(dense_camera),
             "grid_update_ms": _p50(grid_update), "replan_ms": _p50(replan)}
 
 
@@ -105,7 +108,7 @@ def bench_world(name: str, seconds: float, n_poses: int, seed: int) -> dict:
     build_s = time.perf_counter() - t0
     config = SimConfig(world=name, seed=seed, explorable_volume=False, results_dir=f"results/bench/sim_{name}")
     sim = Simulator(config, world)
-    places = reachable_cells(world, _spawn_xyz(world), config.vehicle)
+    places = reachable_cells(world, spawn_point(world), config.vehicle)
     rng = np.random.default_rng(seed)
     pick = places[rng.integers(0, len(places), n_poses)]
     poses = np.column_stack([pick, rng.uniform(-np.pi, np.pi, n_poses)])
@@ -126,7 +129,7 @@ def _print(rows: list[dict]) -> None:
     table = Table(title="sim_bridge cost per world (p50 CPU ms, one thread)")
     columns = [("world", "world", "{}"), ("faces", "faces", "{:,}"), ("lidar ms", "lidar_ms", "{:.2f}"),
                ("trimesh ms", "lidar_trimesh_ms", "{:.2f}"), ("x", "lidar_speedup", "{:.1f}"),
-               ("rgb-d ms", "camera_ms", "{:.2f}"), ("step ms", "step_ms", "{:.3f}"), ("map ms", "grid_update_ms", "{:.2f}"),
+               ("rgb-d ms", "camera_ms", "{:.2f}"), ("dense ms", "camera_dense_ms", "{:.2f}"), ("step ms", "step_ms", "{:.3f}"), ("map ms", "grid_update_ms", "{:.2f}"),
                ("replan ms", "replan_ms", "{:.2f}"), ("est. RTF", "estimated_rtf", "{:.1f}"), ("run RTF", "cpu_rtf", "{:.1f}"),
                ("wall RTF", "wall_rtf", "{:.1f}")]
     for title, *_ in columns:
@@ -135,7 +138,8 @@ def _print(rows: list[dict]) -> None:
         row["lidar_speedup"] = row["lidar_trimesh_ms"] / row["lidar_ms"]
         table.add_row(*(fmt.format(row[key]) for _, key, fmt in columns))
     Console(width=200).print(table)
-    print("est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 10 Hz x step + 1 Hz x replan), CPU time;\n"
+    print("lidar: ours (Embree direct) vs trimesh's ray API; rgb-d: sparse casting + plane fill vs every pixel cast;\n"
+          "est. RTF = 1 s / (5 Hz x (lidar + map) + 5 Hz x rgb-d + 10 Hz x step + 1 Hz x replan), CPU time;\n"
           "run RTF = sim time / CPU time of a run to random goals (wall RTF: / wall time, includes waiting for a "
           "shared core); goal >= 10")
 

@@ -19,7 +19,7 @@ import numpy as np
 from schemas import CameraInfo, DepthImage, Header, LabelImage, RgbImage
 from schemas.classes import CLASSES
 from sim_bridge.config import CameraSettings, VehicleSettings
-from sim_bridge.metrics import _spawn_xyz, reachable_cells
+from sim_bridge.metrics import reachable_cells, spawn_point
 from sim_bridge.sensors import Camera, base_matrix
 from sim_bridge.world import World
 
@@ -28,7 +28,7 @@ Frame = tuple[RgbImage, DepthImage, LabelImage, CameraInfo]
 
 def sample_poses(world: World, n: int, rng: np.random.Generator) -> np.ndarray:
     """(n, 4) x, y, z, yaw: places the vehicle can reach from the spawn, jittered within their cell."""
-    places = reachable_cells(world, _spawn_xyz(world), VehicleSettings())
+    places = reachable_cells(world, spawn_point(world), VehicleSettings())
     pick = places[rng.integers(0, len(places), n)]
     xy = pick[:, :2] + rng.uniform(-0.2, 0.2, (n, 2))
     z, _ = world.surface_below(xy, pick[:, 2] + 0.3)

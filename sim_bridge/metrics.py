@@ -20,7 +20,7 @@ from schemas import Header, SimMetrics
 from schemas.classes import CLASSES
 from sim_bridge.config import LidarSettings, VehicleSettings
 from sim_bridge.sensors import Lidar, base_matrix
-from sim_bridge.vehicle import probe_moves
+from sim_bridge.vehicle import ground_at_spawn, probe_moves
 from sim_bridge.world import World
 
 VOXEL = 0.5
@@ -162,15 +162,14 @@ def _region(world: World) -> tuple[np.ndarray, np.ndarray]:
     return world.bounds[0, :2].astype(float), world.bounds[1, :2].astype(float)
 
 
-def _spawn_xyz(world: World) -> np.ndarray:
-    from sim_bridge.vehicle import ground_at_spawn
-
+def spawn_point(world: World) -> np.ndarray:
+    """The spawn's (x, y, ground z)."""
     x, y, _ = world.spawn
     return np.array([x, y, ground_at_spawn(world, x, y)])
 
 
 def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettings, spacing: float = 2.0) -> int:
-    places = reachable_cells(world, _spawn_xyz(world), vehicle)
+    places = reachable_cells(world, spawn_point(world), vehicle)
     k = max(1, int(round(spacing / 0.5)))
     lo, _ = _region(world)
     cells = np.floor((places[:, :2] - lo) / 0.5).astype(int)

@@ -21,6 +21,12 @@ class SimNode(Node):
         bus.timer(config.physics_dt / config.real_time_factor, self.tick)
         self.log.info("world %s (seed %d), spawn %s", self.sim.world.name, config.seed, self.sim.world.spawn)
 
+    def reconfigure(self, config: SimConfig) -> None:
+        pending = self.sim.reconfigure(config)
+        if pending:
+            self.counters["config_needs_restart"] += 1
+            self.log.warning("configuration of %s applies at the next start only", ", ".join(pending))
+
     def on_goal(self, goal: NavGoal) -> None:
         self._publish(self.sim.on_goal(goal))
 

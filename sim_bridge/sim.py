@@ -93,6 +93,21 @@ class Simulator:
         st = self.vehicle.state
         return base_matrix(st.x, st.y, st.z, st.yaw)
 
+    def reconfigure(self, config: SimConfig) -> list[str]:
+        """Apply a run-time configuration; returns the changed fields that only a restart applies."""
+        old, self.config = self.config, config
+        self.vehicle.settings = config.vehicle
+        self.nav.s, self.nav.vehicle = config.nav, config.vehicle
+        if config.lidar != old.lidar:
+            self.lidar = Lidar(config.lidar)
+            self._lidar_due = _Schedule(config.lidar.rate_hz, self.time + 1.0 / config.lidar.rate_hz)
+        if config.camera != old.camera:
+            self.camera = Camera(config.camera)
+            self._camera_due = _Schedule(config.camera.rate_hz, self.time + 1.0 / config.camera.rate_hz)
+        fixed = ("world", "seed", "physics_dt", "real_time_factor", "cache_dir", "explorable_volume")
+        return [k for k in fixed if getattr(config, k) != getattr(old, k)] + (
+            ["nav.window_m/cell_m"] if (config.nav.window_m, config.nav.cell_m) != (old.nav.window_m, old.nav.cell_m) else [])
+
     def on_goal(self, goal: NavGoal) -> Outgoing:
         self.nav.set_goal(goal, self.time, self.vehicle.state)
         return self._drain_status()

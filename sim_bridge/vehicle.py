@@ -66,14 +66,14 @@ def _obstacle_ahead(world, start, delta, dist, z_end, s: VehicleSettings) -> np.
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     lateral = np.array([-0.9, 0.0, 0.9]) * s.radius
     heights = np.asarray(s.probe_heights, float)
-    # (moves, lateral, heights) rays
-    origins = (start[idx, None, None, :2] + lateral[None, :, None, None] * side[:, None, None, :])
-    origins = np.broadcast_to(origins, (len(idx), 3, len(heights), 2))
-    z = np.broadcast_to(start[idx, None, None, 2] + heights[None, None, :], (len(idx), 3, len(heights)))
-    o = np.concatenate([origins, z[..., None]], axis=-1).reshape(-1, 3)
-    d = np.broadcast_to(dirs[:, None, None, :], (len(idx), 3, len(heights), 3)).reshape(-1, 3)
-    lim = np.broadcast_to(length[:, None, None], (len(idx), 3, len(heights))).reshape(-1)
-    ranges, _ = world.cast(o, d, lim.astype(np.float32))
+    # rays indexed (move, lateral offset, height)
+    origins = np.empty((len(idx), 3, len(heights), 3))
+    origins[..., :2] = (start[idx, None, :2] + lateral[None, :, None] * side[:, None, :])[:, :, None, :]
+    origins[..., 2] = (start[idx, 2, None] + heights[None, :])[:, None, :]
+    dirs_all = np.empty_like(origins)
+    dirs_all[:] = dirs[:, None, None, :]
+    ranges, _ = world.cast(origins.reshape(-1, 3), dirs_all.reshape(-1, 3),
+                           np.repeat(length, 3 * len(heights)).astype(np.float32))
     collided[idx] = np.isfinite(ranges).reshape(len(idx), -1).any(axis=1)
     return collided
 

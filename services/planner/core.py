@@ -13,7 +13,7 @@ from pydantic import Field
 
 from services.planner.goal_list import AddResult, DropPolicy, GoalList, Waypoint
 from services.planner.regions import ExploredRegion, TabooRegions
-from services.planner.tsp import SolverSettings, cheapest_insertion, solve_path
+from services.planner.tsp import SolverSettings, cheapest_insertion, solve_receding
 
 ReturnTo = Literal["none", "origin", "mission_start"]
 
@@ -121,7 +121,7 @@ class Planner:
         kept = [node_of[i] for i in self.order if i in node_of]
         new = sorted(set(node_of.values()) - set(kept))
         initial = cheapest_insertion(cost, kept, new) if kept else None
-        route = solve_path(cost, self.params, initial)
+        route = solve_receding(cost, self.params, initial)
         chosen = [waypoints[k - 1] for k in route.order]
         self.order = [w.id for w in chosen]
         path = np.concatenate(([0], route.order, [0]))

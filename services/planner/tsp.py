@@ -9,7 +9,7 @@ tour. The route is 0 -> order... -> 0, so one model covers all three.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -52,6 +52,11 @@ class SolverSettings(BaseModel):
     use_full_propagation: bool = False
     lin_kernighan: bool = True  # OR-Tools' Lin-Kernighan operator (costly per move)
     trim_operators: bool = True  # switch off the multi-vehicle operators listed above
+    # With a warm start: the share of the budget for the search from the previous order; the rest
+    # goes to a cold solve and the cheaper route wins. A warm-started GLS can stay in the basin of
+    # an order that the changes made poor; a fresh start gets it out. Measured at 100 nodes: at
+    # 50 ms the warm start alone did best on average, at 100 ms a cold solve often beat it.
+    warm_share: float = Field(1.0, gt=0, le=1)
 
 
 @dataclass(frozen=True)
@@ -147,6 +152,22 @@ def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Rout
         return Route(order, route_cost(cost, order), _ms(start), False, _cpu_ms(cpu_start), fallback=True)
     order = _read_order(routing, manager, assignment)
     return Route(order, route_cost(cost, order), _ms(start), warm, _cpu_ms(cpu_start))
+
+
+def solve_receding(cost: np.ndarray, settings: SolverSettings, initial=None) -> Route:
+    """One re-solve of the receding horizon: warm start and fresh start share the budget (``warm_share``)."""
+    if initial is None or settings.warm_share >= 1:
+        return solve_path(cost, settings, initial)
+    warm = solve_path(cost, _share(settings, settings.warm_share), initial)
+    cold = solve_path(cost, _share(settings, 1 - settings.warm_share))
+    best = warm if warm.cost <= cold.cost else cold
+    return replace(best, solve_ms=warm.solve_ms + cold.solve_ms, cpu_ms=warm.cpu_ms + cold.cpu_ms)
+
+
+def _share(settings: SolverSettings, share: float) -> SolverSettings:
+    if settings.solution_limit is not None:
+        return settings.model_copy(update={"solution_limit": max(1, round(settings.solution_limit * share))})
+    return settings.model_copy(update={"time_limit_ms": settings.time_limit_ms * share})
 
 
 def _read_order(routing, manager, assignment) -> np.ndarray:

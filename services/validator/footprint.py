@@ -32,6 +32,7 @@ class Stencil:
     ground: np.ndarray  # (G, 2) ground-disc offsets
     structure: np.ndarray  # (G,) what the erosion subtracts at each ground offset
     pad: int  # cells of padding that keep every gathered index inside the padded grid
+    foot_reach: int  # largest |offset| of the disc: farther outside the window, no disc cell is inside
 
     @classmethod
     def build(cls, foot: np.ndarray, k: int, footprint: np.ndarray, structure: np.ndarray) -> Stencil:
@@ -40,9 +41,10 @@ class Stencil:
         needed, inverse = np.unique(rows, axis=0, return_inverse=True)
         inverse = inverse.reshape(len(shifts), len(foot))
         r = footprint.shape[0] // 2
+        foot_reach = int(np.abs(foot).max(initial=0))
+        pad = foot_reach + int(np.abs(needed).max(initial=0)) + r
         ground = np.argwhere(footprint) - r
-        reach = int(np.abs(foot).max(initial=0)) + int(np.abs(needed).max(initial=0)) + r
-        return cls(foot, needed, inverse[0], inverse[1::2].T, inverse[2::2].T, ground, structure[footprint], reach)
+        return cls(foot, needed, inverse[0], inverse[1::2].T, inverse[2::2].T, ground, structure[footprint], pad, foot_reach)
 
 
 class LazyFlags:
@@ -56,30 +58,35 @@ class LazyFlags:
     def near(self, cells: np.ndarray, zmin: np.ndarray, zmax: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(any obstacle, any steep cell) within the disc of each candidate cell, inside the n x n window
         only; ``zmin`` / ``zmax`` are the window padded by ``pad`` unobserved cells (inf / -inf)."""
-        st, m = self.st, len(cells)
-        near_obstacle, near_steep = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
-        reach = int(np.abs(st.foot).max(initial=0))
-        candidate = (cells >= -reach) & (cells < n + reach)
-        sel = np.flatnonzero(candidate[:, 0] & candidate[:, 1])
+        st = self.st
+        near_obstacle, near_steep = np.zeros(len(cells), dtype=bool), np.zeros(len(cells), dtype=bool)
+        close = (cells >= -st.foot_reach) & (cells < n + st.foot_reach)
+        sel = np.flatnonzero(close[:, 0] & close[:, 1])
         if len(sel) == 0:
             return near_obstacle, near_steep
-        zp, width = zmin.reshape(-1), zmin.shape[1]
         q = cells[sel, None, :] + st.needed[None, :, :] + st.pad
-        flat = q[..., 0] * width + q[..., 1]  # (s, Q)
+        obstacle, ground_z = self._obstacle(q[..., 0] * zmin.shape[1] + q[..., 1], zmin, zmax)
+        foot = cells[sel, None, :] + st.foot[None, :, :]
+        foot_in = np.all((foot >= 0) & (foot < n), axis=2)
+        near_obstacle[sel] = np.any(obstacle[:, st.foot_at] & foot_in, axis=1)
+        near_steep[sel] = np.any(self._steep(ground_z) & foot_in, axis=1)
+        return near_obstacle, near_steep
+
+    def _obstacle(self, flat: np.ndarray, zmin: np.ndarray, zmax: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacle flag and ground height (NaN: unobserved or obstacle) of the cells at flat indices."""
+        zp = zmin.reshape(-1)
         zq = zp[flat]
         observed = np.isfinite(zq)
         at = flat[observed]
-        offsets = st.ground[:, 0] * width + st.ground[:, 1]
-        ground = (zp[at[:, None] + offsets[None, :]] - st.structure[None, :]).min(axis=1)
+        offsets = self.st.ground[:, 0] * zmin.shape[1] + self.st.ground[:, 1]
+        ground = (zp[at[:, None] + offsets[None, :]] - self.st.structure[None, :]).min(axis=1)
         obstacle = np.zeros(observed.shape, dtype=bool)
         obstacle[observed] = zmax.reshape(-1)[at] - ground > self.obstacle_above
-        ground_z = np.where(observed & ~obstacle, zq, np.nan)
-        foot = cells[sel, None, :] + st.foot[None, :, :]
-        foot_in = np.all((foot >= 0) & (foot < n), axis=2)
-        steep = np.zeros(foot_in.shape, dtype=bool)
+        return obstacle, np.where(observed & ~obstacle, zq, np.nan)
+
+    def _steep(self, ground_z: np.ndarray) -> np.ndarray:
+        steep = np.zeros((len(ground_z), len(self.st.foot)), dtype=bool)
         with np.errstate(invalid="ignore"):
             for j, limit in enumerate(self.limits):
-                steep |= np.abs(ground_z[:, st.ahead[:, j]] - ground_z[:, st.behind[:, j]]) > limit
-        near_obstacle[sel] = np.any(obstacle[:, st.foot_at] & foot_in, axis=1)
-        near_steep[sel] = np.any(steep & foot_in, axis=1)
-        return near_obstacle, near_steep
+                steep |= np.abs(ground_z[:, self.st.ahead[:, j]] - ground_z[:, self.st.behind[:, j]]) > limit
+        return steep

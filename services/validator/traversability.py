@@ -133,7 +133,7 @@ class TraversabilityMap:
         return self._reasons(points, self.near_lazy)
 
     def classify_full(self, points: np.ndarray) -> np.ndarray:
-        """``classify`` from layers derived on the whole window (the reference; ~50x slower per batch)."""
+        """``classify`` from layers derived on the whole window: the reference the lazy path must equal."""
         return self._reasons(points, self.near_full)
 
     def near_lazy(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -106,3 +106,16 @@ def test_receding_horizon_keeps_a_valid_warm_started_plan(rng):
         assert plan.warm
         assert sorted(plan.ids) == sorted(w.id for w in planner.goals.waypoints())
         assert len(set(plan.ids)) == len(plan.ids)
+
+
+def test_shared_budget_keeps_the_cheaper_of_warm_and_fresh(rng):
+    from services.planner.tsp import solve_receding
+
+    cost = random_cost(rng, 25, "open")
+    poor_start = list(range(1, 26))
+    settings = SolverSettings(solution_limit=20, warm_share=0.5)
+    route = solve_receding(cost, settings, poor_start)
+    warm = solve_path(cost, settings.model_copy(update={"solution_limit": 10}), poor_start)
+    cold = solve_path(cost, settings.model_copy(update={"solution_limit": 10}))
+    assert route.cost == min(warm.cost, cold.cost)
+    assert sorted(route.order.tolist()) == list(range(1, 26))

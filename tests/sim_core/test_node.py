@@ -83,3 +83,16 @@ def test_topics_stamps_and_rates(tmp_path):
                 assert any(q == POSE_GT.path and t == s for q, t in log[:i])
     assert lidar[0].sensor_pose.position.z == 0.75 and lidar[0].header.frame_id == "lidar"
     assert poses[-1].stamp <= 5.0 + 1e-9 and node.finished
+
+
+def test_run_time_configuration_switches_mud_mode(tmp_path):
+    from schemas import ConfigUpdate
+    from schemas.keys import CONFIG
+
+    hub = MemoryHub()
+    node = SimNode(hub.bus(), sim_config(tmp_path), make_world("box", 0, size=20.0))
+    hub.bus().publish(CONFIG, ConfigUpdate(service="sim_bridge", values={"vehicle": {"mud_mode": "crawl"}, "seed": 9}),
+                      service="sim_bridge")
+    hub.drain()
+    assert node.sim.vehicle.settings.mud_mode == "crawl"
+    assert node.counters["config_applied"] == 1 and node.counters["config_needs_restart"] == 1
