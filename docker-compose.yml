@@ -70,6 +70,19 @@ services:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "segmentation", "--config", "/etc/sge/segmentation.yaml"]
 
+  frontier:
+    <<: [*sge, *behind-router]
+    profiles: [baseline]
+    command: ["python", "-m", "services.frontier", "--config", "/etc/sge/frontier.yaml"]
+    labels: { sge.service: frontier }
+    environment:
+      SGE_FRONTIER_ZENOH__MODE: client
+      SGE_FRONTIER_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_FRONTIER_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "frontier", "--config", "/etc/sge/frontier.yaml"]
+
   segmentation-gpu:
     <<: [*sge, *behind-router]
     profiles: [gpu]

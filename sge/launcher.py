@@ -233,7 +233,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    names = args.services.split(",") if args.services else list(SERVICES)
+    # By default the SGE topology; a baseline (frontier) replaces part of it and is asked for by name.
+    names = args.services.split(",") if args.services else [n for n, s in SERVICES.items() if s.profile != "baseline"]
     try:
         chosen = [topo.spec(n) for n in names]
     except KeyError as e:

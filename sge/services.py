@@ -22,5 +22,6 @@ SERVICES: dict[str, ServiceSpec] = {
         ServiceSpec("validator", "services.validator"),
         ServiceSpec("planner", "services.planner"),
         ServiceSpec("supervisor", "services.supervisor"),
+        ServiceSpec("frontier", "services.frontier", profile="baseline"),  # replaces sampler..supervisor
     )
 }

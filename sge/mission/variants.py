@@ -31,6 +31,8 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
                        "max_sim_time": mission.budget_s},
         "sampler": {"seed": mission.seed},
     }
+    if mission.planner == "frontier":  # the frontier planner uses LiDAR alone: skip rendering frames
+        out = deep_merge(out, {"sim_bridge": {"camera_enabled": False}})
     if mission.planner == "sge_uniform":
         out = deep_merge(out, {"sampler": {"mode": "uniform"}})
     for name in mission.ablations:

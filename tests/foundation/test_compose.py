@@ -58,7 +58,7 @@ def test_one_image_core_services_without_profile_and_the_profiles():
         spec = process_of(svc)
         expected = ["gpu"] if name == "segmentation-gpu" else [spec.profile] if spec.profile else None
         assert svc.get("profiles") == expected, name
-    assert {p for svc in COMPOSE.values() for p in svc.get("profiles", [])} == {"sim", "viz", "gpu"}
+    assert {p for svc in COMPOSE.values() for p in svc.get("profiles", [])} == {"sim", "viz", "gpu", "baseline"}
     gpu = COMPOSE["segmentation-gpu"]["deploy"]["resources"]["reservations"]["devices"][0]
     assert gpu["driver"] == "nvidia" and "gpu" in gpu["capabilities"]
 
