@@ -30,14 +30,14 @@ def _run(job: dict) -> dict:
     return summary(mission, record)
 
 
-def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path) -> list[dict]:
+def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, profile: str = "fast") -> list[dict]:
     jobs = []
 
     def add(world, planner, ablations=(), budget_s=budget):
         for seed in range(seeds):
             label = "+".join([planner, *ablations])
             jobs.append(dict(world=world, seed=seed, planner=planner, ablations=list(ablations), budget_s=budget_s,
-                             results_dir=str(out / "runs" / f"{world}-{label}-{seed}")))
+                             profile=profile, results_dir=str(out / "runs" / f"{world}-{label}-{seed}")))
 
     if "I" in tables:
         for world in worlds:
@@ -98,9 +98,10 @@ def main(argv: list[str]) -> int:
     p.add_argument("--budget", type=float, default=1800.0, help="sim seconds per run (Table III uses 1200)")
     p.add_argument("--tables", nargs="+", default=["I", "II", "III"])
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (sge.mission.variants)")
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
     args = p.parse_args(argv)
-    jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out)
+    jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile)
     print(f"{len(jobs)} missions on {args.jobs} process(es)")
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         results = []

@@ -38,6 +38,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="sge bench manager", description=__doc__.splitlines()[0])
     p.add_argument("--world", default="forest_trail", help="sim_bridge world the scans are ray-cast in")
     p.add_argument("--synthetic", action="store_true", help="ring scans over a ground plane with boxes instead")
+    p.add_argument("--columns", type=int, default=900, help="LiDAR columns (900: the simulator's, ~9.4k points)")
     p.add_argument("--scans", type=int, default=150, help="scans along the loop (5 Hz, 0.2 m apart)")
     p.add_argument("--candidates", type=int, default=8, help="candidates per batch")
     p.add_argument("--persist-seconds", type=float, default=120.0, help="message time of the persistence run")
@@ -59,8 +60,9 @@ def world_scenes(args: argparse.Namespace) -> list[tuple[np.ndarray, np.ndarray,
     from sim_bridge.sensors import Lidar, base_matrix
     from sim_bridge.worlds import make_world
 
-    world, lidar, rng = make_world(args.world, args.seed), Lidar(LidarSettings()), np.random.default_rng(args.seed)
-    xy, yaw = loop(args.scans, np.asarray(world.spawn[:2]) + [0.0, -12.0])
+    world, rng = make_world(args.world, args.seed), np.random.default_rng(args.seed)
+    lidar = Lidar(LidarSettings(columns=args.columns))
+    xy, yaw = loop(args.scans, np.asarray(world.spawn[:2]) - [12.0, 0.0])  # a loop through the spawn point
     ground = world.surface_below(xy, 50.0)[0]
     scenes = []
     for (x, y), z, a in zip(xy, ground, yaw, strict=True):
@@ -89,7 +91,7 @@ def ring_hits(origin: np.ndarray, dirs: np.ndarray, boxes: np.ndarray) -> np.nda
 
 def synthetic_scenes(args: argparse.Namespace) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     rng = np.random.default_rng(args.seed)
-    el, az = np.meshgrid(np.radians(np.linspace(-15, 15, 16)), np.arange(900) * 2 * np.pi / 900)
+    el, az = np.meshgrid(np.radians(np.linspace(-15, 15, 16)), np.arange(args.columns) * 2 * np.pi / args.columns)
     dirs = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=-1).reshape(-1, 3)
     corners = rng.uniform(-25, 25, (12, 2))
     sizes = rng.uniform([0.5, 0.5, 0.2], [3.0, 3.0, 2.0], (12, 3))
@@ -106,45 +108,51 @@ def synthetic_scenes(args: argparse.Namespace) -> list[tuple[np.ndarray, np.ndar
     return scenes
 
 
-def timed(fn, *args) -> tuple[float, object]:
-    start = time.perf_counter()
-    result = fn(*args)
-    return (time.perf_counter() - start) * 1e3, result
+class Samples:
+    """Wall and thread-CPU ms per call: on a shared machine the gap between the two is preemption."""
+
+    def __init__(self) -> None:
+        self.wall: list[float] = []
+        self.cpu: list[float] = []
+
+    def time(self, fn, *args):
+        wall, cpu = time.perf_counter(), time.thread_time()
+        result = fn(*args)
+        self.wall.append((time.perf_counter() - wall) * 1e3)
+        self.cpu.append((time.thread_time() - cpu) * 1e3)
+        return result
 
 
 def bench_validator(scenes) -> dict:
     validator, supervisor = Validator(ValidatorConfig()), Supervisor(SupervisorConfig())
-    scan_ms, lazy_ms, full_ms, mismatches, verdicts = [], [], [], 0, []
+    scan, lazy, full, mismatches, verdicts = Samples(), Samples(), Samples(), 0, []
     for i, (robot, points, cands) in enumerate(scenes):
         stamp = i / SCAN_HZ
         validator.set_robot(robot)
-        scan_ms.append(timed(validator.add_scan, PointCloud(header=Header(stamp=stamp), xyz=points))[0])
+        scan.time(validator.add_scan, PointCloud(header=Header(stamp=stamp), xyz=points))
         supervisor.observe_odom(stamp, robot)
         supervisor.observe_scan(stamp, points, None)
         for update in supervisor.take().explored:
             validator.add_explored(update)
         batch = WaypointCandidates(header=Header(stamp=stamp), points=cands, utility=np.ones(len(cands), np.float32),
                                    pixels=np.zeros((len(cands), 2), np.int32))
-        ms, (_, verdict) = timed(validator.validate, batch)
-        lazy_ms.append(ms)
-        ms, full = timed(validator.traversability.classify_full, cands)
-        full_ms.append(ms)
-        mismatches += int(np.sum(validator.traversability.classify(cands) != full))
+        _, verdict = lazy.time(validator.validate, batch)
+        reference = full.time(validator.traversability.classify_full, cands)
+        mismatches += int(np.sum(validator.traversability.classify(cands) != reference))
         verdicts += verdict.reasons.tolist()
     reasons = {r or "valid": verdicts.count(r) for r in set(verdicts)}
-    return {"scan_update": scan_ms, "validate_batch": lazy_ms, "full_grid_classify": full_ms,
+    return {"scan_update": scan, "validate_batch": lazy, "full_grid_classify": full,
             "lazy_vs_full_mismatches": mismatches, "verdicts": reasons,
             "points_per_scan": float(np.mean([len(s[1]) for s in scenes]))}
 
 
 def bench_explored(scenes) -> dict:
-    supervisor = Supervisor(SupervisorConfig())
-    times = []
+    supervisor, samples = Supervisor(SupervisorConfig()), Samples()
     for i, (robot, points, _) in enumerate(scenes):
         supervisor.observe_odom(i / SCAN_HZ, robot)
-        times.append(timed(supervisor.observe_scan, i / SCAN_HZ, points, None)[0])
+        samples.time(supervisor.observe_scan, i / SCAN_HZ, points, None)
         supervisor.take()
-    return {"explored_update": times, "explored_voxels": len(supervisor.explored)}
+    return {"explored_update": samples, "explored_voxels": len(supervisor.explored)}
 
 
 def preloaded(count: int, rng: np.random.Generator) -> ExploredRegion:
@@ -161,13 +169,8 @@ def bench_persistence(scenes, args: argparse.Namespace) -> dict:
         hub = MemoryHub()
         node = SupervisorNode(hub.bus(), SupervisorConfig(state_dir=state_dir))
         node.core.explored = preloaded(args.preload_voxels, rng)
-        per_message, inner = [], node._persist
-
-        def persist(now: bool) -> None:
-            ms, _ = timed(inner, now)
-            per_message.append(ms)
-
-        node._persist = persist
+        per_message, inner = Samples(), node._persist
+        node._persist = lambda now: per_message.time(inner, now)
         io = hub.bus()
         route = np.array([s[0] for s in scenes])
         send = lambda topic, msg: (io.publish(topic, msg), hub.drain())  # noqa: E731
@@ -185,47 +188,52 @@ def bench_persistence(scenes, args: argparse.Namespace) -> dict:
             if k % int(ODOM_HZ / STATUS_HZ) == 0 and node.core.active is not None:
                 send(NAV_STATUS, NavStatus(header=Header(stamp=t), goal_id=node.core.active.goal_id, state="active",
                                            path_length=8.0, distance_remaining=4.0))
-        saves = node.counters
+        goals = node.core.goal_counter
         node.close()
-    writes = [ms for ms in per_message if ms > 0.05]
-    return {"persist_per_message": per_message, "messages": len(per_message), "writes": len(writes),
-            "write_p50_ms": float(np.percentile(writes, 50)) if writes else 0.0,
-            "amortised_ms": float(np.mean(per_message)), "visited": node.core.visited,
-            "dropped": {k: v for k, v in saves.items() if k.startswith("dropped")}}
+    writes = [ms for ms in per_message.wall if ms > 0.05]
+    return {"persist_per_message": per_message, "messages": len(per_message.wall), "writes": len(writes),
+            "write_p50_ms": float(np.percentile(writes, 50)) if writes else 0.0, "goals": goals}
 
 
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
     load_before = os.getloadavg()
-    scenes = synthetic_scenes(args) if args.synthetic else world_scenes(args)
-    source = "synthetic ring over boxes" if args.synthetic else f"ray-cast in {args.world}"
+    try:
+        scenes = None if args.synthetic else world_scenes(args)
+    except ImportError:  # the simulator's ray caster (embreex) is not installed
+        scenes = None
+    source = f"ray-cast in {args.world}" if scenes else "synthetic ring over boxes"
+    scenes = scenes or synthetic_scenes(args)
     validator = bench_validator(scenes)
     explored = bench_explored(scenes)
     persistence = bench_persistence(scenes, args)
     series = {**validator, **explored, **persistence}
     q = lambda xs, p: float(np.percentile(xs, p))  # noqa: E731
     table = Table(title=f"manager: ms per message, one core ({source}, {validator['points_per_scan']:.0f} points/scan)")
-    for col in ("stage", "p50", "p95", "mean", "target p50", "met"):
+    for col in ("stage", "p50", "p95", "mean", "cpu p50", "cpu p95", "target", "met"):
         table.add_column(col, justify="right")
     rows = {}
     for key, label in (("scan_update", "validator scan update"), ("validate_batch", f"validate {args.candidates}-candidate batch"),
                        ("full_grid_classify", "  reference: full-grid classify"), ("explored_update", "supervisor explored update"),
                        ("persist_per_message", "supervisor persistence / message")):
-        xs = series[key]
+        wall, cpu = series[key].wall, series[key].cpu
         target = TARGETS_MS.get(key)
-        value = float(np.mean(xs)) if key == "persist_per_message" else q(xs, 50)  # persistence: amortised
-        rows[key] = {"p50_ms": q(xs, 50), "p95_ms": q(xs, 95), "mean_ms": float(np.mean(xs)), "target_ms": target,
-                     "met": None if target is None else value <= target}
+        amortised = key == "persist_per_message"  # its target is the mean: most messages write nothing
+        value = float(np.mean(wall)) if amortised else q(wall, 50)
+        rows[key] = {"p50_ms": q(wall, 50), "p95_ms": q(wall, 95), "mean_ms": float(np.mean(wall)), "cpu_p50_ms": q(cpu, 50),
+                     "cpu_p95_ms": q(cpu, 95), "target_ms": target, "met": None if target is None else value <= target}
         met = "" if target is None else ("yes" if value <= target else "NO")
-        table.add_row(label, f"{q(xs, 50):.2f}", f"{q(xs, 95):.2f}", f"{np.mean(xs):.2f}",
-                      "" if target is None else f"{target:.1f}" + (" (mean)" if key == "persist_per_message" else ""), met)
+        target_text = "" if target is None else f"{target:.1f} {'mean' if amortised else 'p50'}"
+        table.add_row(label, *(f"{v:.2f}" for v in (q(wall, 50), q(wall, 95), np.mean(wall), q(cpu, 50), q(cpu, 95))),
+                      target_text, met)
     console = Console(width=160)
     console.print(table)
     ratio = rows["full_grid_classify"]["p50_ms"] / rows["validate_batch"]["p50_ms"]
     console.print(f"full-grid / lazy validate p50: {ratio:.1f}x; lazy vs full mismatches: {validator['lazy_vs_full_mismatches']}; "
                   f"verdicts {validator['verdicts']}")
     console.print(f"persistence: {persistence['writes']} writes in {persistence['messages']} messages "
-                  f"({args.persist_seconds:g} s, {args.preload_voxels} preloaded voxels), write p50 {persistence['write_p50_ms']:.2f} ms; "
+                  f"({args.persist_seconds:g} s, {persistence['goals']} goals, {args.preload_voxels} preloaded voxels), "
+                  f"write p50 {persistence['write_p50_ms']:.2f} ms; "
                   f"explored set after the loop {explored['explored_voxels']} voxels; load average {load_before} -> {os.getloadavg()}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     summary = {"rows": rows, "source": source, "points_per_scan": validator["points_per_scan"], "verdicts": validator["verdicts"],

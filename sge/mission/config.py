@@ -6,6 +6,7 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 Planner = Literal["sge", "sge_uniform", "frontier"]
+Profile = Literal["full", "fast"]
 Ablation = Literal["no_taboo", "no_relocation", "no_ca", "no_cb", "no_cd", "trail_interest"]
 
 
@@ -17,6 +18,7 @@ class MissionConfig(BaseModel):
     planner: Planner = "sge"
     ablations: list[Ablation] = Field(default_factory=list)
     budget_s: float = 1800.0  # sim time
+    profile: Profile = "full"  # "fast": lighter sensors for benchmark sweeps (see variants.PROFILES)
     real_time_factor: float = 4.0  # Zenoh runs only; the in-memory bus runs as fast as it can
     results_dir: Path = Path("results/mission")
     robot: str = "robot"

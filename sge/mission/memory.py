@@ -44,6 +44,8 @@ def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> Miss
             values = {"robot": mission.robot, **overrides.get(name, {})}
             if "state_dir" in config_cls.model_fields:
                 values["state_dir"] = str(state / name)
+            if name == "planner":  # virtual time: a wall-clock solver budget would make runs differ
+                values.setdefault("solution_limit", 100)
             if name == "sim_bridge":
                 values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
                 values["results_dir"] = str(mission.results_dir / "sim")

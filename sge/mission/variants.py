@@ -20,6 +20,16 @@ ABLATIONS: dict[str, dict[str, dict]] = {
 }
 
 
+# Sensor and solver settings per profile. "fast" is what benchmark sweeps run: a 160 x 120 camera and
+# 450 LiDAR columns (a quarter and a half of the rays) and a deterministic solver budget, so that
+# many missions fit in an hour on two cores and the same seed gives the same run.
+PROFILES: dict[str, dict[str, dict]] = {
+    "full": {},
+    "fast": {"sim_bridge": {"camera": {"width": 160, "height": 120}, "lidar": {"columns": 450}},
+             "planner": {"solution_limit": 100}},
+}
+
+
 def services(mission: MissionConfig) -> tuple[str, ...]:
     return FRONTIER_SERVICES if mission.planner == "frontier" else SGE_SERVICES
 
@@ -31,6 +41,7 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
                        "max_sim_time": mission.budget_s},
         "sampler": {"seed": mission.seed},
     }
+    out = deep_merge(out, PROFILES[mission.profile])
     if mission.planner == "frontier":  # the frontier planner uses LiDAR alone: skip rendering frames
         out = deep_merge(out, {"sim_bridge": {"camera_enabled": False}})
     if mission.planner == "sge_uniform":
