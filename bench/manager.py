@@ -20,7 +20,7 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from schemas import ExploredUpdate, Header, NavStatus, Odometry, Plan, PointCloud, Pose, WaypointCandidates
+from schemas import Header, NavStatus, Odometry, Plan, PointCloud, Pose, WaypointCandidates
 from schemas.keys import NAV_STATUS, ODOM, PLAN, REGISTERED_SCAN
 from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor

@@ -89,6 +89,7 @@ class ExploredRegion:
         """Every voxel, rows sorted lexicographically."""
         if self._sorted is None:
             self._sorted = unpack(np.sort(np.fromiter(self.keys, dtype=np.int64, count=len(self.keys)))).reshape(-1, 3)
+            self._sorted.flags.writeable = False  # cached and handed out
         return self._sorted
 
     def to_state(self) -> dict:
