@@ -30,10 +30,13 @@ def _run(job: dict) -> dict:
     return summary(mission, record)
 
 
-def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, profile: str = "fast") -> list[dict]:
+def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, profile: str = "fast",
+             planners=TABLE1_PLANNERS) -> list[dict]:
     jobs = []
 
     def add(world, planner, ablations=(), budget_s=budget):
+        if planner not in planners:
+            return
         for seed in range(seeds):
             label = "+".join([planner, *ablations])
             jobs.append(dict(world=world, seed=seed, planner=planner, ablations=list(ablations), budget_s=budget_s,
@@ -42,16 +45,28 @@ def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, pr
     if "I" in tables:
         for world in worlds:
             for planner in TABLE1_PLANNERS:
-                add(world, planner)
+                add(world, planner, budget_s=1200.0 if world == "forest_trail" else budget)
     if "II" in tables:
         for ablations in TABLE2[1:] if "I" in tables and "campus" in worlds else TABLE2:
             add("campus", "sge", ablations)
     if "III" in tables:
         for planner, ablations in TABLE3:
-            if "I" in tables and "forest_trail" in worlds and not ablations and budget == 1200:
-                continue
+            if "I" in tables and "forest_trail" in worlds and not ablations:
+                continue  # Table I already runs forest_trail with the 1200 s budget
             add("forest_trail", planner, ablations, 1200.0)
     return jobs
+
+
+def merge_results(path: Path, new: list[dict]) -> list[dict]:
+    """Add this invocation's runs to the ones already in ``path`` (a run is replaced by its rerun)."""
+    def key(r):
+        return (r["world"], r["planner"], r["seed"], r["budget_s"])
+
+    old = json.loads(path.read_text()) if path.is_file() else []
+    merged = {key(r): r for r in old} | {key(r): r for r in new}
+    results = sorted(merged.values(), key=key)
+    path.write_text(json.dumps(results, indent=2))
+    return results
 
 
 def _stat(rows: list[dict], key: str) -> str:
@@ -59,35 +74,33 @@ def _stat(rows: list[dict], key: str) -> str:
     return f"{v.mean():.0f} ± {v.std():.0f}" if key != "coverage" else f"{v.mean():.1f} ± {v.std():.1f}"
 
 
-def tables_markdown(results: list[dict], seeds: int, command: str) -> str:
+def tables_markdown(results: list[dict], command: str) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
-        budget = "1200" if r.get("budget_s") == 1200.0 else ""
-        groups.setdefault((r["world"], r["planner"], budget), []).append(r)
-    lines = [f"Command: `{command}` — mean ± std over {seeds} seed(s), in-memory bus, oracle labels, ground-truth pose.", ""]
-    lines += ["### Table I analogue — exploration per world and planner", "",
-              "| world | planner | volume (m³) | coverage (%) | distance (m) | time (s) | stuck | complete |",
-              "|---|---|---|---|---|---|---|---|"]
-    for (world, planner, budget), rows in sorted(groups.items()):
-        if "+" in planner or budget:
-            continue
-        done = sum(r["complete"] for r in rows)
-        lines.append(f"| {world} | {planner} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'coverage')} | "
-                     f"{_stat(rows, 'distance')} | {_stat(rows, 'time')} | {_stat(rows, 'stuck_events')} | {done}/{len(rows)} |")
+        groups.setdefault((r["world"], r["planner"]), []).append(r)
+    lines = [f"Command: `{command}` (runs accumulate in results.json) — mean ± std over the seeds run (n), "
+             "in-memory bus, oracle labels, ground-truth pose.", ""]
+    lines += ["### Table I analogue — exploration per world and planner (forest_trail: 1200 s budget)", "",
+              "| world | planner | n | volume (m³) | coverage (%) | distance (m) | time (s) | stuck | complete |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for (world, planner), rows in sorted(groups.items()):
+        if "+" not in planner:
+            lines.append(f"| {world} | {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
+                         f"{_stat(rows, 'coverage')} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
+                         f"{_stat(rows, 'stuck_events')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table II analogue — ablations on campus", "",
-              "| variant | volume (m³) | distance (m) | time (s) | complete |", "|---|---|---|---|---|"]
-    for (world, planner, budget), rows in sorted(groups.items()):
-        if world == "campus" and planner.startswith("sge") and planner != "sge_uniform" and not budget:
-            done = sum(r["complete"] for r in rows)
-            lines.append(f"| {planner} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'distance')} | "
-                         f"{_stat(rows, 'time')} | {done}/{len(rows)} |")
+              "| variant | n | volume (m³) | distance (m) | time (s) | complete |", "|---|---|---|---|---|---|"]
+    for (world, planner), rows in sorted(groups.items()):
+        if world == "campus" and planner.split("+")[0] == "sge" and "trail_interest" not in planner:
+            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'distance')} | "
+                         f"{_stat(rows, 'time')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table III analogue — forest_trail, 1200 s budget", "",
-              "| planner | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|"]
-    for (world, planner, budget), rows in sorted(groups.items()):
-        if world == "forest_trail" and budget:
+              "| planner | n | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|---|"]
+    for (world, planner), rows in sorted(groups.items()):
+        if world == "forest_trail" and planner in ("sge", "sge+trail_interest", "frontier"):
             trail = np.array([100 * r["class_share"].get("trail", 0.0) for r in rows])
-            lines.append(f"| {planner} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'distance')} | "
-                         f"{trail.mean():.1f} ± {trail.std():.1f} |")
+            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
+                         f"{_stat(rows, 'distance')} | {trail.mean():.1f} ± {trail.std():.1f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -98,10 +111,11 @@ def main(argv: list[str]) -> int:
     p.add_argument("--budget", type=float, default=1800.0, help="sim seconds per run (Table III uses 1200)")
     p.add_argument("--tables", nargs="+", default=["I", "II", "III"])
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--planners", nargs="+", default=list(TABLE1_PLANNERS), choices=TABLE1_PLANNERS)
     p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (sge.mission.variants)")
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
     args = p.parse_args(argv)
-    jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile)
+    jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile, args.planners)
     print(f"{len(jobs)} missions on {args.jobs} process(es)")
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         results = []
@@ -112,9 +126,9 @@ def main(argv: list[str]) -> int:
                   f"{result['explored_volume']:8.0f} m³ {result['coverage']:5.1f} % {result['distance']:7.0f} m "
                   f"stuck {result['stuck_events']} {'complete' if result['complete'] else result['end_reason']}")
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(results, indent=2))
+    results = merge_results(args.out / "results.json", results)
     command = "sge bench exploration " + " ".join(argv)
-    markdown = tables_markdown(results, args.seeds, command.strip())
+    markdown = tables_markdown(results, command.strip())
     (args.out / "tables.md").write_text(markdown)
     print(markdown)
     return 0

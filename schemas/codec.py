@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 import numpy as np
@@ -21,6 +22,7 @@ MAGIC = b"SGE1"
 _PREFIX = struct.Struct("<4sI")
 _ALLOWED_DTYPES = {"uint8", "uint16", "int32", "int64", "float32", "float64", "bool"}
 M = TypeVar("M", bound=Message)
+B = TypeVar("B")
 
 
 class DecodeError(ValueError):
@@ -40,7 +42,8 @@ def _flatten(value: Any, arrays: list[np.ndarray]) -> Any:
     return value
 
 
-def encode(msg: Message) -> bytes:
+def _parts(msg: Message) -> tuple[bytes, list[np.ndarray]]:
+    """The prefix + metadata block and the contiguous arrays that follow it on the wire."""
     arrays: list[np.ndarray] = []
     fields = _flatten(msg, arrays)
     descriptors, offset = [], 0
@@ -52,9 +55,28 @@ def encode(msg: Message) -> bytes:
         separators=(",", ":"),
         allow_nan=True,
     ).encode()
-    parts = [_PREFIX.pack(MAGIC, len(meta)), meta]
-    parts += [np.ascontiguousarray(a).data for a in arrays]
-    return b"".join(parts)
+    return _PREFIX.pack(MAGIC, len(meta)) + meta, [np.ascontiguousarray(a) for a in arrays]
+
+
+def encode(msg: Message) -> bytes:
+    head, arrays = _parts(msg)
+    return b"".join([head, *(a.data for a in arrays)])
+
+
+def encode_into(msg: Message, alloc: Callable[[int], B]) -> B:
+    """Write ``encode(msg)`` into ``alloc(size)``, a buffer taking ``buffer[a:b] = bytes``, and return it.
+
+    Saves the joined copy when the buffer is the transport's own (a zenoh ``ZShmMut``); that type
+    only accepts ``bytes`` slices, so each array goes in as ``tobytes()``.
+    """
+    head, arrays = _parts(msg)
+    buffer = alloc(len(head) + sum(a.nbytes for a in arrays))
+    buffer[: len(head)] = head
+    offset = len(head)
+    for a in arrays:
+        buffer[offset : offset + a.nbytes] = a.tobytes()
+        offset += a.nbytes
+    return buffer
 
 
 def _read_arrays(descriptors: Any, body: memoryview) -> list[np.ndarray]:

@@ -5,6 +5,7 @@ Each update returns what changed; the node decides when to re-solve and publishe
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -111,29 +112,44 @@ class Planner:
         metres[:, 0] = self._return_costs(waypoints)
         return metres, np.rint(metres * self.params.cost_scale).astype(np.int64)
 
+    def insertion_plan(self) -> Plan:
+        """The warm start as a plan, without a search: the last order, new waypoints inserted where
+        they lengthen it least. Valid at once; :meth:`solve` then searches from it."""
+        if self.robot is None:
+            raise RuntimeError("no robot position yet")
+        start = time.perf_counter()
+        waypoints, metres, cost, initial = self._warm_start()
+        nodes = initial if initial is not None else cheapest_insertion(cost, [], range(1, len(waypoints) + 1))
+        return self._plan(waypoints, metres, np.array(nodes, dtype=np.int64), (time.perf_counter() - start) * 1e3)
+
     def solve(self) -> Plan:
         """Re-solve from the robot, warm-started from the last order (receding horizon)."""
         if self.robot is None:
             raise RuntimeError("no robot position yet")
+        waypoints, metres, cost, initial = self._warm_start()
+        route = solve_receding(cost, self.params, initial)
+        return self._plan(waypoints, metres, route.order, route.solve_ms, route.warm, route.cpu_ms, route.fallback)
+
+    def _warm_start(self) -> tuple[list[Waypoint], np.ndarray, np.ndarray, list[int] | None]:
         waypoints = self.goals.waypoints()
         node_of = {w.id: k + 1 for k, w in enumerate(waypoints)}
         metres, cost = self.cost_matrix(waypoints)
         kept = [node_of[i] for i in self.order if i in node_of]
         new = sorted(set(node_of.values()) - set(kept))
-        initial = cheapest_insertion(cost, kept, new) if kept else None
-        route = solve_receding(cost, self.params, initial)
-        chosen = [waypoints[k - 1] for k in route.order]
+        return waypoints, metres, cost, cheapest_insertion(cost, kept, new) if kept else None
+
+    def _plan(self, waypoints: list[Waypoint], metres: np.ndarray, nodes: np.ndarray, solve_ms: float,
+              warm: bool = False, cpu_ms: float = 0.0, fallback: bool = False) -> Plan:
+        """Adopt ``nodes`` (solver numbering) as the current order and describe it."""
+        chosen = [waypoints[k - 1] for k in nodes]
         self.order = [w.id for w in chosen]
-        path = np.concatenate(([0], route.order, [0]))
+        path = np.concatenate(([0], nodes, [0])).astype(np.int64)
         return Plan(
             ids=self.order,
             points=np.array([w.point for w in chosen]).reshape(-1, 3),
             stamps=np.array([w.stamp for w in chosen], dtype=float),
             cost=float(metres[path[:-1], path[1:]].sum()),
-            solve_ms=route.solve_ms,
-            warm=route.warm,
-            cpu_ms=route.cpu_ms,
-            fallback=route.fallback,
+            solve_ms=solve_ms, warm=warm, cpu_ms=cpu_ms, fallback=fallback,
         )
 
     def _return_costs(self, waypoints: list[Waypoint]) -> np.ndarray:

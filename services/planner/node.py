@@ -1,5 +1,12 @@
 """The planner on the bus: waypoints, odometry, explored region, taboo list and waypoint events in; plans out.
 
+Two plans per new batch: when a batch of validated waypoints changes the goal list, the planner
+publishes at once the warm start (the previous order with the new waypoints put in by cheapest
+insertion: no search, about a millisecond), then runs the time-limited search from it and publishes
+the improved plan when it differs and is not more costly. Both are valid receding-horizon plans (every
+goal, from the robot's position), so a new waypoint reaches navigation without waiting for the search.
+Other triggers publish the searched plan only.
+
 When it re-solves: on every batch that changed the goal list, on every removal (explored, taboo,
 visited, failed, bound lowered), and on odometry only once the robot has moved
 ``resolve_distance`` since the last solve (never on every odometry message). Every change is
@@ -49,7 +56,7 @@ class PlannerNode(Node):
         for reason, count in rejected.items():
             self.counters[f"rejected_{reason}"] += count
         if result.added or result.dropped:
-            self._changed()
+            self._changed_by_batch()
 
     def on_odom(self, msg: Odometry) -> None:
         self.planner.tick(msg.stamp)
@@ -97,6 +104,33 @@ class PlannerNode(Node):
         if plan is not None:
             self._publish(plan)
 
+    def _changed_by_batch(self) -> None:
+        """Insertion plan out first, then the searched plan if it is different and no worse."""
+        if self.planner.robot is None:
+            self._changed()
+            return
+        first_solve = not self.planner.order
+        with self.timings.stage("insert"):
+            quick = self.planner.insertion_plan()
+        first = self._message(quick)
+        self._save()
+        self._publish(first)
+        self.counters["insertion_plans"] += 1
+        if first_solve:
+            self.planner.order = []  # nothing to warm-start from: let the search start cold
+        plan = self._solve()
+        if plan is None:
+            self.planner.order = quick.ids
+            return
+        if plan.cost > first.cost or plan.ids.tolist() == quick.ids:
+            self.planner.order = quick.ids  # keep what went out
+            self.seq -= 1
+            self.counters["search_not_better"] += 1
+            return
+        self._save()
+        self._publish(plan)
+        self.counters["improved_plans"] += 1
+
     def _solve(self) -> Plan | None:
         if self.planner.robot is None:
             self.counters["solve_deferred_no_pose"] += 1
@@ -111,6 +145,9 @@ class PlannerNode(Node):
         self.solved_at = self.planner.robot.copy()
         self.counters["warm_starts" if result.warm else "cold_starts"] += 1
         self.counters["solve_fallback"] += int(result.fallback)
+        return self._message(result)
+
+    def _message(self, result) -> Plan:
         self.seq += 1
         return Plan(
             header=Header(stamp=self.planner.now, frame_id="world", seq=self.seq),

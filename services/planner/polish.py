@@ -204,9 +204,3 @@ def warm_up() -> None:
     cost = np.rint(np.linalg.norm(points[:, None] - points[None], axis=-1)).astype(np.int64)
     polish(cost, np.arange(1, 8), kicks=2)
 
-
-def deadline_after(clock, budget_s: float):
-    """A ``deadline`` for :func:`polish`: ``clock()`` past now + ``budget_s``."""
-    end = clock() + budget_s
-    return lambda: clock() >= end
-

@@ -16,6 +16,8 @@ import numpy as np
 from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 from pydantic import BaseModel, Field
 
+from services.planner.polish import polish
+
 FirstSolution = Literal[
     "PATH_CHEAPEST_ARC", "SAVINGS", "CHRISTOFIDES", "LOCAL_CHEAPEST_INSERTION",
     "GLOBAL_CHEAPEST_ARC", "PARALLEL_CHEAPEST_INSERTION", "AUTOMATIC",
@@ -33,6 +35,7 @@ _MULTI_ROUTE_OPERATORS = (
 )
 _BOOL_TRUE, _BOOL_FALSE = 3, 2  # operations_research.OptionalBoolean
 _READ_OUT_MS = 2.0  # kept from the search budget for reading the route back
+_POLISH_STOP_MS = 1.0  # the polish stops this early: one round of kicks may still be running
 
 
 class SolverSettings(BaseModel):
@@ -57,6 +60,12 @@ class SolverSettings(BaseModel):
     # an order that the changes made poor; a fresh start gets it out. Measured at 100 nodes: at
     # 50 ms the warm start alone did best on average, at 100 ms a cold solve often beat it.
     warm_share: float = Field(1.0, gt=0, le=1)
+    # The compiled polish (polish.py) on the search's result: this share of the time limit is kept
+    # from the search for it (0: no polish); in solution_limit mode it runs polish_kicks kicks instead.
+    polish_share: float = Field(0.3, ge=0, lt=1)
+    polish_kicks: int = Field(60, ge=0)
+    polish_neighbours: int = Field(12, ge=1)
+    polish_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -133,12 +142,12 @@ def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Rout
     routing.SetArcCostEvaluatorOfAllVehicles(routing.RegisterTransitMatrix(cost.tolist()))
     params = search_parameters(settings, settings.time_limit_ms)
     routing.CloseModelWithParameters(params)
+    search_ms = settings.time_limit_ms * (1 - settings.polish_share) - _READ_OUT_MS
     if settings.solution_limit is None and settings.budget_clock == "wall":  # what is left once built
-        params.time_limit.FromMilliseconds(max(1, int(settings.time_limit_ms - _ms(start) - _READ_OUT_MS)))
+        params.time_limit.FromMilliseconds(max(1, int(search_ms - _ms(start))))
     elif settings.solution_limit is None:
         params.time_limit.FromMilliseconds(int(20 * settings.time_limit_ms))
-        out_of_cpu = _cpu_limit(cpu_start, settings.time_limit_ms - _READ_OUT_MS)
-        routing.AddSearchMonitor(routing.solver().CustomLimit(out_of_cpu))
+        routing.AddSearchMonitor(routing.solver().CustomLimit(_cpu_limit(cpu_start, search_ms)))
 
     assignment, warm = None, False
     if initial is not None:
@@ -150,8 +159,21 @@ def solve_path(cost: np.ndarray, settings: SolverSettings, initial=None) -> Rout
     if assignment is None:  # out of time before a first solution (a starved CPU): keep a valid route
         order = np.array(initial if initial is not None else cheapest_insertion(cost, [], range(1, n + 1)))
         return Route(order, route_cost(cost, order), _ms(start), False, _cpu_ms(cpu_start), fallback=True)
-    order = _read_order(routing, manager, assignment)
+    order = _polished(cost, _read_order(routing, manager, assignment), settings, start, cpu_start)
     return Route(order, route_cost(cost, order), _ms(start), warm, _cpu_ms(cpu_start))
+
+
+def _polished(cost: np.ndarray, order: np.ndarray, settings: SolverSettings, start: float, cpu_start: float) -> np.ndarray:
+    """The search's route after the polish, which runs until the solve's whole time limit is used."""
+    if settings.polish_share == 0:
+        return order
+    if settings.solution_limit is not None:
+        return polish(cost, order, settings.polish_neighbours, kicks=settings.polish_kicks, seed=settings.polish_seed)
+    clock, begun = (time.perf_counter, start) if settings.budget_clock == "wall" else (time.thread_time, cpu_start)
+    end = begun + (settings.time_limit_ms - _POLISH_STOP_MS) / 1e3
+    if clock() >= end:  # the search ran over: no time left
+        return order
+    return polish(cost, order, settings.polish_neighbours, deadline=lambda: clock() >= end, seed=settings.polish_seed)
 
 
 def solve_receding(cost: np.ndarray, settings: SolverSettings, initial=None) -> Route:

@@ -27,6 +27,8 @@ class ZenohSettings(BaseModel):
     config_file: Path | None = None  # a zenoh JSON5 file applied first; the fields above override it
     tls: TlsSettings = TlsSettings()
     shared_memory: bool = True
+    shm_threshold_bytes: int = 64 * 1024  # messages at least this large are encoded straight into SHM
+    shm_pool_bytes: int = 32 * 1024 * 1024  # this process's SHM pool, created on the first large message
 
 
 def zenoh_config(settings: ZenohSettings) -> zenoh.Config:

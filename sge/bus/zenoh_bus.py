@@ -15,8 +15,10 @@ from collections import deque
 from collections.abc import Callable
 
 import zenoh
+from zenoh import shm
 
 from schemas import Message, encode
+from schemas.codec import encode_into
 from schemas.keys import HEALTH, Stream, Topic
 from sge.bus.base import Bus, Handler
 from sge.bus.session import ZenohSettings, open_session
@@ -38,7 +40,10 @@ class _Subscription:
 class ZenohBus(Bus):
     def __init__(self, robot: str, settings: ZenohSettings | None = None):
         super().__init__(robot)
-        self.session = open_session(settings or ZenohSettings())
+        self.settings = settings or ZenohSettings()
+        self.session = open_session(self.settings)
+        self._shm: shm.ShmProvider | None = None
+        self._shm_broken = not self.settings.shared_memory
         self._cv = threading.Condition()
         self._fifo: deque[tuple[Callable[[], None]]] = deque()
         self._ready: deque[_Subscription] = deque()  # ring subscriptions with a sample waiting
@@ -59,8 +64,23 @@ class ZenohBus(Bus):
         pub = self._publishers.get(key)
         if pub is None:
             pub = self._publishers[key] = self.session.declare_publisher(key, **_QOS[topic.stream])
-        pub.put(encode(msg))
+        pub.put(encode_into(msg, self._buffer))
         self.counters[f"published.{topic.path}"] += 1
+
+    def _buffer(self, size: int) -> bytearray | shm.ZShmMut:
+        """Where a message of ``size`` bytes is encoded: SHM when large and available, else plain bytes."""
+        if size < self.settings.shm_threshold_bytes or self._shm_broken:
+            return bytearray(size)
+        try:
+            if self._shm is None:
+                self._shm = shm.ShmProvider.default_backend(self.settings.shm_pool_bytes)
+            buffer = self._shm.alloc(size, shm.GarbageCollect())
+        except zenoh.ZError:
+            self.counters["shm.alloc_failed"] += 1
+            self._shm_broken = self._shm is None  # no provider at all: stop trying
+            return bytearray(size)
+        self.counters["shm.published"] += 1
+        return buffer
 
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
         sub = _Subscription(topic, handler)

@@ -183,3 +183,20 @@ def test_lowering_the_bound_at_run_time_drops_and_replans(tmp_path):
     d.hub.drain()
     assert d.node.counters["config_applied"] == 1
     assert len(d.plans[-1].ids) == 3 and head in d.plans[-1].ids.tolist()
+
+
+def test_batch_publishes_the_insertion_plan_first_then_the_searched_one(tmp_path):
+    d = Driver(tmp_path)
+    d.odom(0.0, 0, 0)
+    rng = np.random.default_rng(11)
+    d.waypoints(1.0, rng.uniform(-40, 40, (20, 3)))
+    before = len(d.plans)
+    d.waypoints(2.0, rng.uniform(-40, 40, (6, 3)))
+    first, final = d.plans[before], d.plans[-1]
+    new_ids = set(range(20, 26)) & set(w.id for w in d.node.planner.goals.waypoints())
+    assert new_ids and new_ids <= set(first.ids.tolist())  # the new waypoints are in the very first plan
+    assert sorted(first.ids.tolist()) == sorted(final.ids.tolist())
+    assert final.cost <= first.cost
+    assert final.header.seq == first.header.seq + (len(d.plans) - before - 1)
+    assert d.node.counters["insertion_plans"] == 2
+    assert d.node.planner.order == final.ids.tolist()
