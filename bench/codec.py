@@ -3,6 +3,8 @@
 Round trips between two processes on 127.0.0.1, interleaved so both see the same machine load:
 - ours: parent publishes RgbImage + DepthImage on a ZenohBus; the child, an SGE node run by the
   service runtime, decodes each, builds a new message from it and publishes it back; parent decodes.
+- ours, SHM off: the same with messages put as plain bytes (``shm_threshold_bytes`` above any frame),
+  so what encoding straight into Zenoh shared memory buys is measured in the same run.
 - bare: the same array bytes with ``zenoh.open`` + ``declare_publisher``/``declare_subscriber``; the
   child takes each payload as bytes and puts them back; the parent takes the bytes.
 Writes results/bench/codec.json. Goal: ours <= 1.2x bare at p50.
@@ -70,9 +72,13 @@ def frame(seq: int, width: int = 640, height: int = 480) -> tuple[RgbImage, Dept
     return RgbImage(header=header, data=rgb), DepthImage(header=header, data=depth)
 
 
+NO_SHM = 1 << 40  # a threshold no message reaches
+
+
 class Ours:
-    def __init__(self, port: int):
-        self.bus = ZenohBus("bench", ZenohSettings(listen=[f"tcp/127.0.0.1:{port}"]))
+    def __init__(self, port: int, robot: str = "bench", shm_threshold: int | None = None):
+        threshold = {} if shm_threshold is None else {"shm_threshold_bytes": shm_threshold}
+        self.bus = ZenohBus(robot, ZenohSettings(listen=[f"tcp/127.0.0.1:{port}"], **threshold))
         self.got: dict[str, object] = {}
         for kind, topic in PONG.items():
             self.bus.subscribe(topic, lambda msg, kind=kind: self.got.__setitem__(kind, msg))
@@ -142,40 +148,49 @@ def stats(samples: list[float]) -> dict[str, float]:
     return {"p50_ms": float(p50), "p95_ms": float(p95), "mean_ms": float(ms.mean()), "n": len(samples)}
 
 
-def children(ours_port: int, bare_port: int, max_seconds: float) -> list[subprocess.Popen]:
-    env_connect = json.dumps([f"tcp/127.0.0.1:{ours_port}"])
+def echo_env(robot: str, port: int, shm_threshold: int | None = None) -> dict[str, str]:
+    env = {**os.environ, "SGE_CODEC_ECHO_ROBOT": robot, "SGE_CODEC_ECHO_ZENOH__CONNECT": json.dumps([f"tcp/127.0.0.1:{port}"]),
+           "SGE_CODEC_ECHO_ZENOH__LISTEN": '["tcp/127.0.0.1:0"]', "SGE_CODEC_ECHO_LOG_LEVEL": "WARNING"}  # fmt: skip
+    if shm_threshold is not None:
+        env["SGE_CODEC_ECHO_ZENOH__SHM_THRESHOLD_BYTES"] = str(shm_threshold)
+    return env
+
+
+def children(ours_port: int, plain_port: int, bare_port: int, max_seconds: float) -> list[subprocess.Popen]:
     node = [sys.executable, "-m", "bench.codec", "--echo-node", "--max-seconds", str(max_seconds)]
     bare = [sys.executable, "-m", "bench.codec", "--bare-echo", f"tcp/127.0.0.1:{bare_port}", "--max-seconds", str(max_seconds)]
-    env = {**os.environ, "SGE_CODEC_ECHO_ROBOT": "bench", "SGE_CODEC_ECHO_ZENOH__CONNECT": env_connect,
-           "SGE_CODEC_ECHO_ZENOH__LISTEN": '["tcp/127.0.0.1:0"]', "SGE_CODEC_ECHO_LOG_LEVEL": "WARNING"}  # fmt: skip
-    return [subprocess.Popen(argv, env=env, start_new_session=True) for argv in (node, bare)]
+    runs = ((node, echo_env("bench", ours_port)), (node, echo_env("bench_plain", plain_port, NO_SHM)), (bare, dict(os.environ)))
+    return [subprocess.Popen(argv, env=env, start_new_session=True) for argv, env in runs]
 
 
-def wait_ready(ours: Ours, bare: Bare, rgb: RgbImage, depth: DepthImage, timeout: float = 60.0) -> None:
+def wait_ready(ours: list[Ours], bare: Bare, rgb: RgbImage, depth: DepthImage, timeout: float = 60.0) -> None:
     deadline = time.monotonic() + timeout
-    while not ours.ready() or ours.round_trip(rgb, depth, 0.5) is None:
-        if time.monotonic() > deadline:
-            raise RuntimeError("the codec echo node did not answer")
+    for path in ours:
+        while not path.ready() or path.round_trip(rgb, depth, 0.5) is None:
+            if time.monotonic() > deadline:
+                raise RuntimeError("the codec echo node did not answer")
     while bare.round_trip(rgb.data.tobytes(), depth.data.tobytes(), 0.5) is None:
         if time.monotonic() > deadline:
             raise RuntimeError("the bare echo did not answer")
 
 
 def measure(n: int, warmup: int) -> dict:
-    ours_port, bare_port = free_port(), free_port()
-    procs = children(ours_port, bare_port, max_seconds=600)
-    ours = bare = None
+    ours_port, plain_port, bare_port = free_port(), free_port(), free_port()
+    procs = children(ours_port, plain_port, bare_port, max_seconds=600)
+    ours = plain = bare = None
     try:
-        ours, bare = Ours(ours_port), Bare(bare_port)
+        ours, plain, bare = Ours(ours_port), Ours(plain_port, "bench_plain", NO_SHM), Bare(bare_port)
         frames = [frame(seq) for seq in range(8)]
-        wait_ready(ours, bare, *frames[0])
-        samples: dict[str, list[float]] = {"ours": [], "bare": []}
-        lost = {"ours": 0, "bare": 0}
+        wait_ready([ours, plain], bare, *frames[0])
+        samples: dict[str, list[float]] = {"ours": [], "ours_plain": [], "bare": []}
+        lost = {name: 0 for name in samples}
         for i in range(warmup + n):
             rgb, depth = frames[i % len(frames)]
             rgb = rgb.model_copy(update={"header": Header(stamp=float(i), frame_id="camera", seq=i)})
             depth = depth.model_copy(update={"header": rgb.header})
-            for name, dt in (("ours", ours.round_trip(rgb, depth)), ("bare", bare.round_trip(rgb.data.tobytes(), depth.data.tobytes()))):
+            rgb_bytes, depth_bytes = rgb.data.tobytes(), depth.data.tobytes()
+            timed = (("ours", ours.round_trip(rgb, depth)), ("ours_plain", plain.round_trip(rgb, depth)), ("bare", bare.round_trip(rgb_bytes, depth_bytes)))
+            for name, dt in timed:
                 if dt is None:
                     lost[name] += 1
                 elif i >= warmup:
@@ -187,8 +202,9 @@ def measure(n: int, warmup: int) -> dict:
         result["cpus"] = os.cpu_count()
         return result
     finally:
-        if ours is not None:
-            ours.bus.close()
+        for path in (ours, plain):
+            if path is not None:
+                path.bus.close()
         if bare is not None:
             bare.close()
         for proc in procs:
@@ -203,10 +219,14 @@ def report(result: dict, out: Path) -> None:
     print(f"640x480 RGB (uint8) + depth (float32), {result['payload_bytes'] / 1e6:.2f} MB per round trip leg, "
           f"two processes on 127.0.0.1 (load average {result['load_average']:.1f} on {result['cpus']} CPUs)")  # fmt: skip
     print(f"{'path':<26}{'p50 ms':>9}{'p95 ms':>9}{'mean ms':>9}{'n':>6}{'lost':>6}")
-    for name, label in (("ours", "ours (codec + ZenohBus)"), ("bare", "bare zenoh put")):
+    for name, label in (("ours", "ours (codec + ZenohBus)"), ("ours_plain", "ours, SHM off"), ("bare", "bare zenoh put")):
         r = result[name]
         print(f"{label:<26}{r['p50_ms']:>9.3f}{r['p95_ms']:>9.3f}{r['mean_ms']:>9.3f}{r['n']:>6}{r['lost']:>6}")
     print(f"{'ratio ours / bare':<26}{ratio50:>9.2f}{ratio95:>9.2f}   goal p50 <= 1.2: {'met' if ratio50 <= 1.2 else 'NOT met'}")
+    plain50 = result["ours_plain"]["p50_ms"] / result["bare"]["p50_ms"]
+    plain95 = result["ours_plain"]["p95_ms"] / result["bare"]["p95_ms"]
+    result.update(ratio_plain_p50=plain50, ratio_plain_p95=plain95)
+    print(f"{'ratio SHM off / bare':<26}{plain50:>9.2f}{plain95:>9.2f}")
     c = result["codec_only"]
     print(f"codec alone, one process: encode {c['encode_ms']:.3f} ms, decode {c['decode_ms']:.3f} ms (p50, both images)")
     out.parent.mkdir(parents=True, exist_ok=True)

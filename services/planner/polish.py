@@ -16,7 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-_CHUNK_KICKS = 2  # kicks per compiled call between two looks at the clock
+_CHUNK_KICKS = 1  # kicks per compiled call between two looks at the clock
 _BRIDGE_SPAN = 30  # the longest segment a kick moves
 
 

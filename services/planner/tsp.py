@@ -35,7 +35,7 @@ _MULTI_ROUTE_OPERATORS = (
 )
 _BOOL_TRUE, _BOOL_FALSE = 3, 2  # operations_research.OptionalBoolean
 _READ_OUT_MS = 2.0  # kept from the search budget for reading the route back
-_POLISH_STOP_MS = 1.0  # the polish stops this early: one round of kicks may still be running
+_POLISH_STOP_MS = 2.5  # the polish stops this early: one kick may still be running (~1-2 ms at 100 nodes)
 
 
 class SolverSettings(BaseModel):
