@@ -20,6 +20,7 @@ import numpy as np
 from schemas import ExploredUpdate, Header, Odometry, Plan, TabooList, ValidatedWaypoints, WaypointEvent
 from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
 from services.planner.config import PlannerConfig
+from services.planner import polish
 from services.planner.core import Planner
 from services.planner.state import load_state, save_state
 from sge.bus import Bus
@@ -32,6 +33,8 @@ class PlannerNode(Node):
     def __init__(self, bus: Bus, config: PlannerConfig):
         super().__init__(bus, config)
         self.planner = Planner(config)
+        if config.polish_share > 0:
+            polish.warm_up()  # compile or load the polish now, not inside the first solve's time limit
         self.solved_at: np.ndarray | None = None  # robot position at the last solve
         self.seq = 0
         self.last_plan: Plan | None = None

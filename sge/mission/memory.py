@@ -18,6 +18,10 @@ from sge.settings import ServiceSettings
 
 log = logging.getLogger("sge.mission")
 
+# One first solution, then the seeded compiled polish: same input, same route, ~20 ms at 50 nodes,
+# as good as a 50 ms Guided Local Search on random instances (bench/planner.py measures both).
+DETERMINISTIC_SOLVER = {"solution_limit": 1, "first_solution": "PATH_CHEAPEST_ARC"}
+
 
 def service_classes(module: str) -> tuple[type[ServiceSettings], type[Node]]:
     """The config and node classes a service package defines in its config.py and node.py."""
@@ -45,7 +49,7 @@ def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> Miss
             if "state_dir" in config_cls.model_fields:
                 values["state_dir"] = str(state / name)
             if name == "planner":  # virtual time: a wall-clock solver budget would make runs differ
-                values.setdefault("solution_limit", 100)
+                values = {**DETERMINISTIC_SOLVER, **values}
             if name == "sim_bridge":
                 values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
                 values["results_dir"] = str(mission.results_dir / "sim")

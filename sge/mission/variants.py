@@ -21,12 +21,11 @@ ABLATIONS: dict[str, dict[str, dict]] = {
 
 
 # Sensor and solver settings per profile. "fast" is what benchmark sweeps run: a 160 x 120 camera and
-# 450 LiDAR columns (a quarter and a half of the rays) and a deterministic solver budget, so that
-# many missions fit in an hour on two cores and the same seed gives the same run.
+# 450 LiDAR columns (a quarter and a half of the rays), so that many missions fit in an hour on two
+# cores. On the in-memory bus the solver budget is deterministic (sge.mission.memory).
 PROFILES: dict[str, dict[str, dict]] = {
     "full": {},
-    "fast": {"sim_bridge": {"camera": {"width": 160, "height": 120}, "lidar": {"columns": 450}},
-             "planner": {"solution_limit": 100}},
+    "fast": {"sim_bridge": {"camera": {"width": 160, "height": 120}, "lidar": {"columns": 450}}},
 }
 
 
