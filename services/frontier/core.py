@@ -39,8 +39,12 @@ def nearest_frontier(costmap: Costmap, start: np.ndarray, blacklist: list[np.nda
         lo = costmap.index(centre - cfg.blacklist_radius)
         hi = costmap.index(centre + cfg.blacklist_radius) + 1
         frontiers[max(lo[0], 0) : hi[0], max(lo[1], 0) : hi[1]] = False
-    ok = passable(state, int(np.ceil(cfg.robot_radius / costmap.cell))) | frontiers
-    return _wavefront(costmap, ok, frontiers, costmap.index(start))
+    ok = passable(state, int(np.ceil(cfg.robot_radius / costmap.cell)))
+    frontiers &= ok  # a goal the robot can stand on, clear of obstacles
+    near = costmap.index(start)
+    r = int(np.ceil(cfg.min_goal_distance / costmap.cell))
+    frontiers[max(near[0] - r, 0) : near[0] + r + 1, max(near[1] - r, 0) : near[1] + r + 1] = False
+    return _wavefront(costmap, ok | frontiers, frontiers, near)
 
 
 def _wavefront(costmap: Costmap, ok: np.ndarray, frontiers: np.ndarray, start: np.ndarray):

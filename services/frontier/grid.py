@@ -1,4 +1,10 @@
-"""A 2-D costmap from registered LiDAR scans: unknown, free (ray traced to ground returns), occupied."""
+"""A 2-D costmap from registered LiDAR scans: unknown, free (ray traced to ground returns), occupied.
+
+A cell is occupied when the returns in it (below ``max_obstacle_height`` above the ground under the
+sensor) span more than ``obstacle_height`` in z, the same rule as the navigation stack's height grid:
+a wall or a trunk is hit at several heights, flat ground or a gentle ramp is not. Mud is flat, so it
+is free here, as it is to any geometric planner.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +19,8 @@ class Costmap:
         self.size = int(np.ceil(extent / cell))
         self.origin = np.asarray(centre_xy, dtype=np.float64) - extent / 2
         self.state = np.zeros((self.size, self.size), dtype=np.uint8)
+        self.zmin = np.full((self.size, self.size), np.inf, dtype=np.float32)
+        self.zmax = np.full((self.size, self.size), -np.inf, dtype=np.float32)
 
     def index(self, xy: np.ndarray) -> np.ndarray:
         return np.floor((np.asarray(xy)[..., :2] - self.origin) / self.cell).astype(np.int64)
@@ -24,21 +32,23 @@ class Costmap:
         return np.all((ij >= 0) & (ij < self.size), axis=-1)
 
     def update(self, xyz: np.ndarray, sensor: np.ndarray, cfg) -> None:
-        """Mark obstacle returns occupied and ray-trace free space to ground returns."""
+        """Classify the cells the returns fall in, then ray-trace free space to the free ones."""
         rel = xyz - sensor
         dist = np.linalg.norm(rel[:, :2], axis=1)
-        keep = np.isfinite(dist) & (dist > 0.3) & (dist < cfg.max_range)
-        xyz, rel, dist = xyz[keep], rel[keep], dist[keep]
-        ground_z = -cfg.sensor_height
-        is_ground = np.abs(rel[:, 2] - ground_z) < cfg.obstacle_height + cfg.ground_slope * dist
-        self._trace_free(sensor, xyz[is_ground][:: cfg.ray_stride])
-        hits = self.index(xyz[is_ground])
-        hits = hits[self.inside(hits)]
-        free = self.state[hits[:, 0], hits[:, 1]] != OCCUPIED
-        self.state[hits[free, 0], hits[free, 1]] = FREE
-        obstacles = self.index(xyz[~is_ground & (rel[:, 2] < 1.5)])
-        obstacles = obstacles[self.inside(obstacles)]
-        self.state[obstacles[:, 0], obstacles[:, 1]] = OCCUPIED
+        low = rel[:, 2] < cfg.max_obstacle_height - cfg.sensor_height
+        keep = np.isfinite(dist) & (dist > 0.3) & (dist < cfg.max_range) & low
+        xyz = xyz[keep]
+        ij = self.index(xyz)
+        inside = self.inside(ij)
+        xyz, ij = xyz[inside], ij[inside]
+        flat = ij[:, 0] * self.size + ij[:, 1]
+        np.minimum.at(self.zmin.ravel(), flat, xyz[:, 2].astype(np.float32))
+        np.maximum.at(self.zmax.ravel(), flat, xyz[:, 2].astype(np.float32))
+        cells = np.unique(flat)
+        spread = self.zmax.ravel()[cells] - self.zmin.ravel()[cells]
+        self.state.ravel()[cells] = np.where(spread > cfg.obstacle_height, OCCUPIED, FREE)
+        ends = xyz[self.state.ravel()[flat] == FREE][:: cfg.ray_stride]
+        self._trace_free(sensor, ends)
 
     def _trace_free(self, sensor: np.ndarray, ends: np.ndarray) -> None:
         if len(ends) == 0:
