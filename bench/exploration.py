@@ -116,17 +116,16 @@ def main(argv: list[str]) -> int:
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
     args = p.parse_args(argv)
     jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile, args.planners)
+    jobs.sort(key=lambda j: j["seed"])  # every configuration once before any twice: partial sweeps stay useful
     print(f"{len(jobs)} missions on {args.jobs} process(es)")
+    args.out.mkdir(parents=True, exist_ok=True)
     with mp.get_context("spawn").Pool(args.jobs) as pool:
-        results = []
         for job, result in zip(jobs, pool.imap(_run, jobs), strict=True):
             result["budget_s"] = job["budget_s"]
-            results.append(result)
+            results = merge_results(args.out / "results.json", [result])  # saved as each mission ends
             print(f"{result['world']:>13} {result['planner']:<22} seed {result['seed']}: "
                   f"{result['explored_volume']:8.0f} m³ {result['coverage']:5.1f} % {result['distance']:7.0f} m "
                   f"stuck {result['stuck_events']} {'complete' if result['complete'] else result['end_reason']}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    results = merge_results(args.out / "results.json", results)
     command = "sge bench exploration " + " ".join(argv)
     markdown = tables_markdown(results, command.strip())
     (args.out / "tables.md").write_text(markdown)

@@ -19,8 +19,8 @@ import numpy as np
 
 from schemas import ExploredUpdate, Header, Odometry, Plan, TabooList, ValidatedWaypoints, WaypointEvent
 from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
-from services.planner.config import PlannerConfig
 from services.planner import polish
+from services.planner.config import PlannerConfig
 from services.planner.core import Planner
 from services.planner.state import load_state, save_state
 from sge.bus import Bus

@@ -4,19 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-_BITS = 21  # per axis: indices in [-2^20, 2^20) pack into one int64 key
-_OFFSET = 1 << (_BITS - 1)
-_MASK = (1 << _BITS) - 1
-
-
-def pack(voxels: np.ndarray) -> np.ndarray:
-    v = np.asarray(voxels, dtype=np.int64).reshape(-1, 3) + _OFFSET
-    return (v[:, 0] << (2 * _BITS)) | (v[:, 1] << _BITS) | v[:, 2]
-
-
-def unpack(keys: np.ndarray) -> np.ndarray:
-    k = np.asarray(keys, dtype=np.int64)
-    return np.stack([(k >> (2 * _BITS)) & _MASK, (k >> _BITS) & _MASK, k & _MASK], axis=1) - _OFFSET
+from schemas.voxels import OFFSET as _OFFSET
+from schemas.voxels import pack
 
 
 class ExploredRegion:

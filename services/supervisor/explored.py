@@ -14,25 +14,12 @@ import json
 import numpy as np
 
 from schemas import ExploredUpdate, Header
-
-_BITS = 21
-_OFFSET = 1 << (_BITS - 1)
-_MASK = (1 << _BITS) - 1
-
-
-def pack(voxels: np.ndarray) -> np.ndarray:
-    v = np.asarray(voxels, dtype=np.int64).reshape(-1, 3) + _OFFSET
-    return (v[:, 0] << (2 * _BITS)) | (v[:, 1] << _BITS) | v[:, 2]
+from schemas.voxels import pack, packable
+from schemas.voxels import unpack as _unpack
 
 
 def unpack(keys: np.ndarray) -> np.ndarray:
-    k = np.asarray(keys, dtype=np.int64)
-    return (np.stack([k >> (2 * _BITS), (k >> _BITS) & _MASK, k & _MASK], axis=1) - _OFFSET).astype(np.int32)
-
-
-def packable(voxels: np.ndarray) -> np.ndarray:
-    return np.all((voxels >= -_OFFSET) & (voxels < _OFFSET), axis=1)
-
+    return _unpack(keys).astype(np.int32)
 
 class ExploredRegion:
     def __init__(self, voxel_size: float, radius: float):

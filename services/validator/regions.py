@@ -6,6 +6,7 @@ import numpy as np
 from matplotlib.path import Path
 
 from schemas import ExploredUpdate, TabooList
+from schemas.voxels import pack, packable
 from services.validator.config import BoundarySettings
 
 
@@ -69,7 +70,7 @@ class ExploredVoxels:
             self.keys = set()
         self.voxel_size = msg.voxel_size
         voxels = np.asarray(msg.voxels, dtype=np.int64).reshape(-1, 3)
-        self.keys.update(_pack(voxels[_packable(voxels)]).tolist())
+        self.keys.update(pack(voxels[packable(voxels)]).tolist())
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         if self.voxel_size is None or not self.keys or len(points) == 0:
@@ -77,23 +78,10 @@ class ExploredVoxels:
         found = np.zeros(len(points), dtype=bool)
         for dz in (0.0, -self.z_tolerance, self.z_tolerance):
             voxels = np.floor((points + [0.0, 0.0, dz]) / self.voxel_size).astype(np.int64)
-            ok = _packable(voxels)
-            keys = _pack(np.where(ok[:, None], voxels, 0)).tolist()
+            ok = packable(voxels)
+            keys = pack(np.where(ok[:, None], voxels, 0)).tolist()
             found |= ok & np.fromiter((k in self.keys for k in keys), dtype=bool, count=len(keys))
         return found
 
     def __len__(self) -> int:
         return len(self.keys)
-
-
-_BITS = 21
-_OFFSET = 1 << (_BITS - 1)
-
-
-def _packable(voxels: np.ndarray) -> np.ndarray:
-    return np.all((voxels >= -_OFFSET) & (voxels < _OFFSET), axis=1)
-
-
-def _pack(voxels: np.ndarray) -> np.ndarray:
-    v = voxels + _OFFSET
-    return (v[:, 0] << (2 * _BITS)) | (v[:, 1] << _BITS) | v[:, 2]

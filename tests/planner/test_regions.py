@@ -1,7 +1,8 @@
 import numpy as np
 
 from services.planner.core import Planner, PlannerParams
-from services.planner.regions import ExploredRegion, TabooRegions, pack, unpack
+from schemas.voxels import pack, unpack
+from services.planner.regions import ExploredRegion, TabooRegions
 
 
 def test_voxel_keys_round_trip(rng):
