@@ -1,7 +1,7 @@
 import numpy as np
 
-from services.planner.core import Planner, PlannerParams
 from schemas.voxels import pack, unpack
+from services.planner.core import Planner, PlannerParams
 from services.planner.regions import ExploredRegion, TabooRegions
 
 
