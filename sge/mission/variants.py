@@ -15,10 +15,10 @@ ABLATIONS: dict[str, dict[str, dict]] = {
     "no_cb": {"sampler": {"c_b_scale": 0.0}},
     "no_cd": {"sampler": {"c_d": 0.0}},
     # The trail is the object of interest, with slightly higher c_a and c_c (paper, Table III); grass and
-    # vegetation keep a smaller baseline, since in a forest they fill most of the image and their summed
-    # baseline mass would otherwise outweigh the trail's few pixels.
+    # vegetation lose their baseline, since in a forest they fill most of the image and their summed
+    # baseline mass outweighs the trail's few pixels (measured: 11.6 % of the path on trail at 0.05).
     "trail_interest": {"sampler": {"roles": {"trail": {"role": "traversable", "interest": True, "c_a": 4.0}},
-                                   "c_c": 0.3, "baseline_value": 0.05}},
+                                   "c_c": 0.3, "baseline_value": 0.0}},
 }
 
 
