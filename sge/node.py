@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from collections import deque
 from collections.abc import Iterator
@@ -20,6 +21,7 @@ class StageTimes:
     """Wall-clock cost of named stages (measurement only, never an input to a decision)."""
 
     def __init__(self, window: int = 500):
+        self._window = window
         self._samples: dict[str, deque[float]] = {}
         self._counts: dict[str, int] = {}
 
@@ -32,7 +34,7 @@ class StageTimes:
             self.record(name, (time.perf_counter() - start) * 1e3)
 
     def record(self, name: str, ms: float) -> None:
-        self._samples.setdefault(name, deque(maxlen=500)).append(ms)
+        self._samples.setdefault(name, deque(maxlen=self._window)).append(ms)
         self._counts[name] = self._counts.get(name, 0) + 1
 
     def summary(self) -> dict[str, StageTiming]:
@@ -74,9 +76,7 @@ class Node:
         """Called once when the service stops (flush results, release files); the bus is still open."""
 
     @property
-    def log(self):
-        import logging
-
+    def log(self) -> logging.Logger:
         return logging.getLogger(f"sge.{self.name}")
 
     def publish_diagnostics(self) -> None:

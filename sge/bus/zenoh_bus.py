@@ -45,7 +45,7 @@ class ZenohBus(Bus):
         self._shm: shm.ShmProvider | None = None
         self._shm_broken = not self.settings.shared_memory
         self._cv = threading.Condition()
-        self._fifo: deque[tuple[Callable[[], None]]] = deque()
+        self._fifo: deque[Callable[[], None]] = deque()
         self._ready: deque[_Subscription] = deque()  # ring subscriptions with a sample waiting
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._entities: list = []
@@ -56,7 +56,7 @@ class ZenohBus(Bus):
 
     def _post(self, work: Callable[[], None]) -> None:
         with self._cv:
-            self._fifo.append((work,))
+            self._fifo.append(work)
             self._cv.notify()
 
     def publish(self, topic: Topic, msg: Message, service: str | None = None) -> None:
@@ -154,7 +154,7 @@ class ZenohBus(Bus):
                 if remaining <= 0 or not self._cv.wait(remaining):
                     return None
             if self._fifo:
-                return self._fifo.popleft()[0]
+                return self._fifo.popleft()
             sub = self._ready.popleft()
             key, payload = sub.ring
             sub.ring = None

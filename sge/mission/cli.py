@@ -18,9 +18,11 @@ from sge.launcher import Launcher
 from sge.mission.config import MissionConfig
 from sge.mission.latency import LatencyProbe
 from sge.mission.live import ProgressView
+from sge.mission.memory import service_classes
 from sge.mission.monitor import Monitor
 from sge.mission.report import write_results
-from sge.mission.variants import ABLATIONS, service_overrides, services
+from sge.mission.variants import ABLATIONS, run_values, services
+from sge.services import SERVICES
 from sge.settings import deep_merge
 
 
@@ -48,20 +50,13 @@ def free_port() -> int:
 def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
     """One YAML per service: the deploy/config file, this mission's values, and this run's bus and folders."""
     out.mkdir(parents=True, exist_ok=True)
-    overrides = service_overrides(mission)
     for name in services(mission):
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
         base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
-        run = {"robot": mission.robot, "zenoh": {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}}
-        from sge.mission.memory import service_classes
-        from sge.services import SERVICES
-
         config_cls, _ = service_classes(SERVICES[name].module)
-        if "state_dir" in config_cls.model_fields:
-            run["state_dir"] = str(mission.results_dir / "state" / name)
-        if name == "sim_bridge":
-            run["results_dir"] = str(mission.results_dir / "sim")
-        values = deep_merge(deep_merge(base or {}, overrides.get(name, {})), run)
+        run = run_values(mission, name, "state_dir" in config_cls.model_fields, mission.results_dir / "state")
+        run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
+        values = deep_merge(base or {}, run)
         config_cls.load(None, **values)  # fail here, with the reason, rather than in a child process
         (out / f"{name}.yaml").write_text(yaml.safe_dump(values, sort_keys=False))
 

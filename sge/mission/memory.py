@@ -11,7 +11,7 @@ from pathlib import Path
 from sge.bus import MemoryHub
 from sge.mission.config import MissionConfig
 from sge.mission.monitor import MissionRecord, Monitor
-from sge.mission.variants import service_overrides, services
+from sge.mission.variants import run_values, services
 from sge.node import Node
 from sge.services import SERVICES
 from sge.settings import ServiceSettings
@@ -39,20 +39,16 @@ def service_classes(module: str) -> tuple[type[ServiceSettings], type[Node]]:
 
 def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> MissionRecord:
     hub = MemoryHub(mission.robot)
-    overrides = service_overrides(mission)
     with tempfile.TemporaryDirectory(prefix="sge-state-") as tmp:
         state = Path(state_dir or tmp)
         nodes = []
         for name in services(mission):
             config_cls, node_cls = service_classes(SERVICES[name].module)
-            values = {"robot": mission.robot, **overrides.get(name, {})}
-            if "state_dir" in config_cls.model_fields:
-                values["state_dir"] = str(state / name)
+            values = run_values(mission, name, "state_dir" in config_cls.model_fields, state)
             if name == "planner":  # virtual time: a wall-clock solver budget would make runs differ
                 values = {**DETERMINISTIC_SOLVER, **values}
             if name == "sim_bridge":
                 values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
-                values["results_dir"] = str(mission.results_dir / "sim")
             nodes.append(node_cls(hub.bus(), config_cls.load(None, **values)))
         monitor = Monitor(hub.bus())
         hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)

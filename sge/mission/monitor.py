@@ -26,7 +26,6 @@ class MissionRecord:
     metrics: SimMetrics = field(default_factory=SimMetrics)
     metrics_series: list[tuple[float, float, float]] = field(default_factory=list)  # t, volume, distance
     trajectory: list[tuple[float, float, float, float]] = field(default_factory=list)  # t, x, y, z
-    taboo: TabooList | None = None
     taboo_seen: dict[tuple, np.ndarray] = field(default_factory=dict)
     explored: set[tuple[int, int, int]] = field(default_factory=set)
     explored_voxel: float = 1.0
@@ -72,7 +71,6 @@ class Monitor:
             traj.append((msg.stamp, p.x, p.y, p.z))
 
     def on_taboo(self, msg: TabooList) -> None:
-        self.record.taboo = msg
         for c, h in zip(msg.centres, msg.half_sizes, strict=True):
             self.record.taboo_seen[tuple(np.round(c, 2))] = np.array([*c, h])
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from sge.mission.config import MissionConfig
 from sge.settings import deep_merge
 
@@ -51,3 +53,13 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
         out = deep_merge(out, ABLATIONS[name])
     out = deep_merge(out, mission.overrides)
     return {name: values for name, values in out.items() if name in services(mission)}
+
+
+def run_values(mission: MissionConfig, name: str, has_state_dir: bool, state_root: Path) -> dict:
+    """This mission's values for one service plus the run's own: robot name and folders."""
+    values = deep_merge(service_overrides(mission).get(name, {}), {"robot": mission.robot})
+    if has_state_dir:
+        values["state_dir"] = str(state_root / name)
+    if name == "sim_bridge":
+        values["results_dir"] = str(mission.results_dir / "sim")  # beside the mission's own metrics.json
+    return values
