@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import scipy.sparse as sp
-from scipy.ndimage import minimum_filter
+from numba import njit
 from scipy.sparse.csgraph import dijkstra
 
 from sim_bridge.config import NavSettings
@@ -57,6 +57,21 @@ def _shifted(a: np.ndarray, di: int, dj: int, fill) -> np.ndarray:
     return out
 
 
+@njit(cache=True, nogil=True)
+def _insert(points, z_limit, origin, cell, zmin, zmax):
+    """Lowest and highest z per cell of the returns at or below ``z_limit`` (one pass, no temporaries)."""
+    n = zmin.shape[0]
+    for p in range(points.shape[0]):
+        z = points[p, 2]
+        if z > z_limit:
+            continue
+        i = np.int64(np.floor(points[p, 0] / cell)) - origin[0]
+        j = np.int64(np.floor(points[p, 1] / cell)) - origin[1]
+        if 0 <= i < n and 0 <= j < n:
+            zmin[i, j] = min(zmin[i, j], np.float32(z))
+            zmax[i, j] = max(zmax[i, j], np.float32(z))
+
+
 class HeightGrid:
     def __init__(self, settings: NavSettings, radius: float, centre_xy):
         self.s = settings
@@ -97,14 +112,8 @@ class HeightGrid:
 
     def add(self, points_world: np.ndarray, base_z: float) -> None:
         """Insert returns below the overhang clearance (ceilings and canopies do not block a ground robot)."""
-        p = np.asarray(points_world)
-        p = p[p[:, 2] <= base_z + self.s.overhang_clearance]
-        cells = self.to_index(p[:, :2])
-        keep = self.inside(cells)
-        flat = cells[keep, 0] * self.n + cells[keep, 1]
-        z = p[keep, 2].astype(np.float32)
-        np.minimum.at(self.zmin.reshape(-1), flat, z)
-        np.maximum.at(self.zmax.reshape(-1), flat, z)
+        p = np.ascontiguousarray(points_world, dtype=np.float64).reshape(-1, 3)
+        _insert(p, base_z + self.s.overhang_clearance, self.origin, self.cell, self.zmin, self.zmax)
         self._costs = None
 
     def bump(self, xy) -> None:
@@ -115,7 +124,9 @@ class HeightGrid:
             self._costs = None
 
     def obstacles(self) -> np.ndarray:
-        ground = minimum_filter(self.zmin, size=self.s.ground_window, mode="constant", cval=np.inf)
+        # the lowest return in the window around each cell (a grey erosion; beyond the edge counts as none)
+        window = np.ones((self.s.ground_window, self.s.ground_window), np.uint8)
+        ground = cv2.erode(self.zmin, window, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
         with np.errstate(invalid="ignore"):
             tall = np.isfinite(self.zmax) & (self.zmax - ground > self.s.obstacle_height)
         return tall | self.bumped

@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from sim_bridge import embree
+
 MISS = -1
 MASK32 = np.uint64(0xFFFFFFFF)
 
@@ -37,6 +39,26 @@ def fill_between(group, ranges, corners, between, valid, nx, ny, nz, offset, dir
     return undecided[:count]
 
 
+@njit(cache=True, nogil=True)
+def trace_sparse(scene, origin, dirs, max_range, samples, corners, between, face_group, valid, nx, ny, nz, offset,
+                 ranges, group):
+    """The sparse trace in one pass: cast the samples, fill the pixels between them, cast what is left.
+    ``origin``: (1, 3) float32 in the scene's frame; ``ranges``/``group`` come in as (inf, MISS)."""
+    faces = np.empty(len(ranges), np.int32)
+    limit = np.full(1, max_range, np.float32)
+    embree.cast_into(scene, origin, dirs, limit, samples, ranges, faces)
+    _to_groups(samples, faces, face_group, group)
+    undecided = fill_between(group, ranges, corners, between, valid, nx, ny, nz, offset, dirs, origin[0], max_range)
+    embree.cast_into(scene, origin, dirs, limit, undecided, ranges, faces)
+    _to_groups(undecided, faces, face_group, group)
+
+
+@njit(cache=True, nogil=True)
+def _to_groups(idx, faces, face_group, group):
+    for i in idx:
+        group[i] = face_group[faces[i]] if faces[i] >= 0 else MISS
+
+
 @njit(cache=True)
 def _hash(i, j, k):
     """A well-mixed 32-bit value per integer lattice cell (texture fixed to the world)."""
@@ -55,7 +77,7 @@ def _unit(h, shift):
     return ((h >> np.uint64(shift)) & np.uint64(0xFFFF)) / 65536.0 - 0.5
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath={"contract", "arcp", "afn", "reassoc"})  # inf and NaN kept exact
 def shade(dirs, ranges, group, origin, local, nx, ny, nz, offset, group_cls, palette, grain_amp, blotch_amp,
           sun, haze_m, sky_haze, noise, noise_sigma, rgb, labels):
     """Colour and label of every pixel: class colour × Lambert light on the side the camera sees ×

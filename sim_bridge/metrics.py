@@ -15,6 +15,7 @@ import logging
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from schemas import Header, SimMetrics
 from schemas.classes import CLASSES
@@ -57,15 +58,30 @@ class VoxelSet:
         if self.grid is None:
             self.keys.update(voxel_keys(points, self.voxel).tolist())
             return
-        ijk = np.floor(np.asarray(points, float) / self.voxel).astype(np.int64) - self.lo
-        inside = np.all((ijk >= 0) & (ijk < self.grid.shape), axis=1)
-        if not inside.all():  # a return beyond the bounds (noise at the edge): keep it as a key
-            self.keys.update(voxel_keys(points[~inside], self.voxel).tolist())
-            ijk = ijk[inside]
-        self.grid[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        outside = _mark(points, self.voxel, self.lo, self.grid)
+        if len(outside):  # a return beyond the bounds (noise at the edge): keep it as a key
+            self.keys.update(voxel_keys(points[outside], self.voxel).tolist())
 
     def __len__(self) -> int:
         return len(self.keys) + (int(np.count_nonzero(self.grid)) if self.grid is not None else 0)
+
+
+@njit(cache=True, nogil=True)
+def _mark(points, voxel, lo, grid):
+    """Sets the voxel of every point inside the grid; returns the indices of the others."""
+    outside = np.empty(len(points), np.int64)
+    count = 0
+    for p in range(len(points)):
+        i = np.int64(np.floor(points[p, 0] / voxel)) - lo[0]
+        j = np.int64(np.floor(points[p, 1] / voxel)) - lo[1]
+        k = np.int64(np.floor(points[p, 2] / voxel)) - lo[2]
+        if 0 <= i < grid.shape[0] and 0 <= j < grid.shape[1] and 0 <= k < grid.shape[2]:
+            grid[i, j, k] = True
+        else:
+            outside[count] = p
+            count += 1
+    return outside[:count]
 
 
 class MetricsTracker:

@@ -58,23 +58,15 @@ class SparsePattern:
 def trace(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: float, pattern: SparsePattern | None):
     """(range float32, plane group int32 or MISS) per ray; ``pattern`` None casts every ray."""
     planes = world.planes
-    if pattern is None:
+    if pattern is None or len(world.mesh.faces) == 0:
         ranges, faces = world.cast(origin, dirs, max_range)
         return ranges, np.where(faces >= 0, np.take(planes.face_group, np.maximum(faces, 0)), MISS).astype(np.int32)
     ranges = np.full(len(dirs), np.inf, np.float32)
     group = np.full(len(dirs), MISS, np.int32)
-    _cast_into(world, origin, dirs, pattern.samples, max_range, ranges, group)
-    local = (np.asarray(origin, float) - world._offset).astype(np.float32)
-    undecided = kernels.fill_between(group, ranges, pattern.corners, pattern.between, planes.valid, *planes.normal,
-                                     planes.offset, dirs, local, np.float32(max_range))
-    _cast_into(world, origin, dirs, undecided, max_range, ranges, group)
+    local = (np.asarray(origin, float) - world._offset).astype(np.float32).reshape(1, 3)
+    kernels.trace_sparse(world.scene.handle, local, dirs, np.float32(max_range), pattern.samples, pattern.corners,
+                         pattern.between, planes.face_group, planes.valid, *planes.normal, planes.offset, ranges, group)
     return ranges, group
-
-
-def _cast_into(world: World, origin, dirs, idx, max_range, ranges, group) -> None:
-    r, f = world.cast(origin, dirs[idx], max_range)
-    ranges[idx] = r
-    group[idx] = np.where(f >= 0, np.take(world.planes.face_group, np.maximum(f, 0)), MISS)
 
 
 def shade(world: World, origin, dirs, ranges, group, noise: np.ndarray, noise_sigma: float):

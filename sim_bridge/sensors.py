@@ -52,6 +52,7 @@ class Lidar:
         self.dirs = dirs.astype(np.float32)
         self.ray_time = np.repeat(np.arange(s.columns) / s.columns / s.rate_hz, len(elevation)).astype(np.float32)
         self.mount = Pose.planar(0.0, 0.0, s.height)  # base_link -> lidar
+        self._base_T_lidar = self.mount.matrix()
         self._zeros = np.zeros(len(self.dirs), np.float32)
 
     @property
@@ -60,7 +61,7 @@ class Lidar:
 
     def cast(self, world: World, world_T_base: np.ndarray):
         """Noise-free ranges and faces of every ray, with the lidar's world pose."""
-        world_T_lidar = world_T_base @ self.mount.matrix()
+        world_T_lidar = world_T_base @ self._base_T_lidar
         dirs_world = rotate(self.dirs, world_T_lidar[:3, :3])
         ranges, faces = world.cast(world_T_lidar[:3, 3], dirs_world, self.settings.max_range)
         return ranges, faces, world_T_lidar, dirs_world

@@ -5,8 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from schemas.classes import CLASS_ID
+from sim_bridge import embree
 from sim_bridge.config import VehicleSettings
 from sim_bridge.world import World
 
@@ -31,51 +33,64 @@ def probe_moves(world: World, start: np.ndarray, end_xy: np.ndarray, s: VehicleS
     under the footprint's front and rear edges at the end may not be steeper than max_slope.
     Obstacles: rays parallel to the terrain at probe_heights, from the centre and both sides of the
     footprint, as long as the move plus the radius."""
-    start = np.asarray(start, float).reshape(-1, 3)
-    end_xy = np.asarray(end_xy, float).reshape(-1, 2)
+    start = np.ascontiguousarray(start, dtype=np.float64).reshape(-1, 3)
+    end_xy = np.ascontiguousarray(end_xy, dtype=np.float64).reshape(-1, 2)
+    ok, z, cls, collided = _probe(world.scene.handle, world._offset, world.face_class, start, end_xy, s.radius,
+                                  s.max_step, np.tan(np.deg2rad(s.max_slope_deg)),
+                                  np.asarray(s.probe_heights, np.float64), np.array([-0.9, 0.0, 0.9]) * s.radius)
+    return MoveProbe(ok, z, cls, collided)
+
+
+@njit(cache=True, nogil=True)
+def _probe(scene, offset, face_class, start, end_xy, radius, max_step, tan_slope, heights, lateral):
+    """probe_moves in one compiled pass (a vehicle step is one move: numpy's per-call cost dominated it)."""
     n = len(start)
-    delta = end_xy - start[:, :2]
-    dist = np.linalg.norm(delta, axis=1)
-    heading = delta / np.maximum(dist, 1e-12)[:, None]
-    tan_slope = np.tan(np.deg2rad(s.max_slope_deg))
-    allowed = np.maximum(s.max_step, dist * tan_slope)
-    reach = start[:, 2] + allowed + s.radius * tan_slope + CEILING_MARGIN
-    probes = np.concatenate([end_xy, end_xy + s.radius * heading, end_xy - s.radius * heading])
-    z, cls = world.surface_below(probes, np.tile(reach, 3))
-    z_end, z_front, z_rear = z[:n], z[n : 2 * n], z[2 * n :]
-    with np.errstate(invalid="ignore"):
-        terrain_ok = np.isfinite(z_end) & (np.abs(z_end - start[:, 2]) <= allowed)
-        steep = np.isfinite(z_front) & np.isfinite(z_rear) & (np.abs(z_front - z_rear) > 2 * s.radius * tan_slope)
-    terrain_ok &= ~steep
-    z_end = np.where(terrain_ok, z_end, start[:, 2])
-    collided = _obstacle_ahead(world, start, delta, dist, z_end, s)
-    return MoveProbe(terrain_ok & ~collided, z_end, cls[:n], collided)
-
-
-def _obstacle_ahead(world, start, delta, dist, z_end, s: VehicleSettings) -> np.ndarray:
-    moving = dist > 1e-9
-    collided = np.zeros(len(start), bool)
-    if not moving.any():
-        return collided
-    idx = np.nonzero(moving)[0]
-    heading = delta[idx] / dist[idx, None]
-    side = np.column_stack([-heading[:, 1], heading[:, 0]])
-    slope = (z_end[idx] - start[idx, 2]) / dist[idx]
-    dirs = np.column_stack([heading, slope])
-    length = (dist[idx] + s.radius) * np.linalg.norm(dirs, axis=1)
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    lateral = np.array([-0.9, 0.0, 0.9]) * s.radius
-    heights = np.asarray(s.probe_heights, float)
-    # rays indexed (move, lateral offset, height)
-    origins = np.empty((len(idx), 3, len(heights), 3))
-    origins[..., :2] = (start[idx, None, :2] + lateral[None, :, None] * side[:, None, :])[:, :, None, :]
-    origins[..., 2] = (start[idx, 2, None] + heights[None, :])[:, None, :]
-    dirs_all = np.empty_like(origins)
-    dirs_all[:] = dirs[:, None, None, :]
-    ranges, _ = world.cast(origins.reshape(-1, 3), dirs_all.reshape(-1, 3),
-                           np.repeat(length, 3 * len(heights)).astype(np.float32))
-    collided[idx] = np.isfinite(ranges).reshape(len(idx), -1).any(axis=1)
-    return collided
+    heading, dist = np.empty((n, 2)), np.empty(n)
+    ground_o, down = np.empty((3 * n, 3), np.float32), np.zeros((3 * n, 3), np.float32)
+    down[:, 2] = -1.0
+    reach = np.empty(n)
+    for m in range(n):
+        dx, dy = end_xy[m, 0] - start[m, 0], end_xy[m, 1] - start[m, 1]
+        dist[m] = np.sqrt(dx * dx + dy * dy)
+        heading[m, 0], heading[m, 1] = dx / max(dist[m], 1e-12), dy / max(dist[m], 1e-12)
+        reach[m] = start[m, 2] + max(max_step, dist[m] * tan_slope) + radius * tan_slope + CEILING_MARGIN
+        for k, along in enumerate((0.0, radius, -radius)):  # the end, the footprint's front and rear edges
+            ground_o[k * n + m, 0] = end_xy[m, 0] + along * heading[m, 0] - offset[0]
+            ground_o[k * n + m, 1] = end_xy[m, 1] + along * heading[m, 1] - offset[1]
+            ground_o[k * n + m, 2] = reach[m] - offset[2]
+    ranges, faces = np.empty(3 * n, np.float32), np.empty(3 * n, np.int32)
+    embree.cast_into(scene, ground_o, down, np.full(1, embree.FAR), np.arange(3 * n), ranges, faces)
+    ok, z_end, cls = np.empty(n, np.bool_), np.empty(n), np.empty(n, np.uint8)
+    n_rays = len(lateral) * len(heights)
+    ray_o, ray_d = np.empty((n * n_rays, 3), np.float32), np.empty((n * n_rays, 3), np.float32)
+    limit = np.empty(n * n_rays, np.float32)
+    moving = np.nonzero(dist > 1e-9)[0]
+    for m in range(n):
+        z = reach[m] - np.float64(ranges[m])
+        front, rear = reach[m] - np.float64(ranges[n + m]), reach[m] - np.float64(ranges[2 * n + m])
+        cls[m] = face_class[faces[m]] if faces[m] >= 0 else 0
+        ok[m] = np.isfinite(z) and abs(z - start[m, 2]) <= max(max_step, dist[m] * tan_slope)
+        if np.isfinite(front) and np.isfinite(rear) and abs(front - rear) > 2 * radius * tan_slope:
+            ok[m] = False
+        z_end[m] = z if ok[m] else start[m, 2]
+    for r, m in enumerate(moving):  # rays (move, lateral offset, height), parallel to the terrain
+        slope = (z_end[m] - start[m, 2]) / dist[m]
+        norm = np.sqrt(heading[m, 0] ** 2 + heading[m, 1] ** 2 + slope**2)
+        for li in range(len(lateral)):
+            for hi in range(len(heights)):
+                k = (r * len(lateral) + li) * len(heights) + hi
+                ray_o[k, 0] = start[m, 0] - lateral[li] * heading[m, 1] - offset[0]
+                ray_o[k, 1] = start[m, 1] + lateral[li] * heading[m, 0] - offset[1]
+                ray_o[k, 2] = start[m, 2] + heights[hi] - offset[2]
+                ray_d[k, 0], ray_d[k, 1], ray_d[k, 2] = heading[m, 0] / norm, heading[m, 1] / norm, slope / norm
+                limit[k] = (dist[m] + radius) * norm
+    hits, _ = np.empty(len(limit), np.float32), np.empty(len(limit), np.int32)
+    embree.cast_into(scene, ray_o, ray_d, limit, np.arange(len(moving) * n_rays), hits, _)
+    collided = np.zeros(n, np.bool_)
+    for r, m in enumerate(moving):
+        collided[m] = np.isfinite(hits[r * n_rays : (r + 1) * n_rays]).any()
+        ok[m] = ok[m] and not collided[m]
+    return ok, z_end, cls, collided
 
 
 def ground_at_spawn(world: World, x: float, y: float) -> float:
@@ -85,6 +100,11 @@ def ground_at_spawn(world: World, x: float, y: float) -> float:
     if not np.isfinite(ranges[0]):
         raise ValueError(f"{world.name}: no ground under ({x:.2f}, {y:.2f})")
     return float(below + ranges[0])
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """np.clip for one float, without numpy's per-call cost (three per step)."""
+    return float(min(max(x, lo), hi))
 
 
 @dataclass
@@ -132,11 +152,11 @@ class Vehicle:
             st.v, st.yaw_rate = 0.0, 0.0
             return st
         v_max = s.max_speed * (s.mud_speed_factor if st.cls == MUD else 1.0)
-        target = float(np.clip(v_cmd, 0.0, v_max))
-        dv = float(np.clip(target - st.v, -s.max_accel * dt, s.max_accel * dt))
+        target = _clip(v_cmd, 0.0, v_max)
+        dv = _clip(target - st.v, -s.max_accel * dt, s.max_accel * dt)
         v = min(max(0.0, st.v + dv), v_max)  # mud drags the speed down at once, beyond the braking limit
         w_max = np.deg2rad(s.max_yaw_rate_deg)
-        w = float(np.clip(yaw_rate_cmd, -w_max, w_max))
+        w = _clip(yaw_rate_cmd, -w_max, w_max)
         heading = st.yaw + w * dt / 2
         end = np.array([[st.x + v * dt * np.cos(heading), st.y + v * dt * np.sin(heading)]])
         st.yaw = float(np.angle(np.exp(1j * (st.yaw + w * dt))))

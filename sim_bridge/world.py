@@ -7,12 +7,9 @@ from functools import cached_property
 
 import numpy as np
 import trimesh
-from embreex import rtcore_scene
-from embreex.mesh_construction import TriangleMesh
 
 from schemas.classes import CLASSES
-
-_FAR = np.float32(1e30)
+from sim_bridge import embree
 
 
 @dataclass(frozen=True)
@@ -44,11 +41,10 @@ class World:
         return self.mesh.bounds.mean(axis=0) if len(self.mesh.vertices) else np.zeros(3)
 
     @cached_property
-    def _scene(self) -> rtcore_scene.EmbreeScene:
-        scene = rtcore_scene.EmbreeScene()
+    def scene(self) -> embree.Scene:
+        """The Embree scene, for kernels that cast their own rays."""
         vertices = (np.asarray(self.mesh.vertices, dtype=np.float64) - self._offset).astype(np.float32)
-        TriangleMesh(scene=scene, vertices=vertices, indices=np.asarray(self.mesh.faces, dtype=np.int32))
-        return scene
+        return embree.Scene(vertices, self.mesh.faces)
 
     @cached_property
     def face_normals(self) -> np.ndarray:
@@ -69,17 +65,15 @@ class World:
                       offsets[first].astype(np.float32), self.face_class[first], valid)
 
     def cast(self, origins: np.ndarray, unit_dirs: np.ndarray, max_range: float | np.ndarray = np.inf):
-        """Fast path: (range float32, face int32) of unit rays; misses are (inf, -1). No copies of the inputs
-        beyond what Embree needs (float32, C order)."""
+        """Fast path: (range float32, face int32) of unit rays from one origin or one each; misses are (inf, -1)."""
         n = len(unit_dirs)
+        ranges, faces = np.full(n, np.inf, np.float32), np.full(n, -1, np.int32)
         if n == 0 or len(self.mesh.faces) == 0:
-            return np.full(n, np.inf, np.float32), np.full(n, -1, np.int32)
-        local = np.ascontiguousarray(np.broadcast_to(np.asarray(origins) - self._offset, (n, 3)), dtype=np.float32)
+            return ranges, faces
+        local = np.ascontiguousarray((np.asarray(origins, float) - self._offset).reshape(-1, 3), dtype=np.float32)
         dirs = np.ascontiguousarray(unit_dirs, dtype=np.float32)
-        limit = np.minimum(np.broadcast_to(np.float32(max_range) if np.isscalar(max_range) else max_range, (n,)), _FAR)
-        hit = self._scene.run(local, dirs, dists=np.ascontiguousarray(limit, dtype=np.float32), output=1)
-        faces = hit["primID"]
-        ranges = np.where(faces >= 0, hit["tfar"], np.float32(np.inf))
+        limit = np.minimum(np.asarray(max_range, np.float32).reshape(-1), embree.FAR)
+        embree.cast_into(self.scene.handle, local, dirs, limit, np.arange(n), ranges, faces)
         return ranges, faces
 
     def raycast(self, origins: np.ndarray, directions: np.ndarray, max_range: float = np.inf):
