@@ -2,7 +2,8 @@
 
 Ours is ``Sampler.select`` (what the node runs per frame: eq. (1), the normalisation of eq. (2) and
 m draws); the reference is tests/sampler/reference.py (Dijkstra distances, float64 formula) plus
-``rng.choice(p=P)``. Same frames for both, OpenCV on one thread unless --threads says otherwise.
+``rng.choice(p=P)``. Same frames for both, on one core: the numba kernels are serial and OpenCV runs
+one thread unless --threads says otherwise. Warm-up calls (JIT or cache load) are not timed.
 Frames come from the simulator (``sim_bridge.dataset.render_frames``, several worlds) when it is
 importable, else from the synthetic generator below; the table and the JSON say which.
 """
@@ -18,15 +19,17 @@ import time
 from pathlib import Path
 
 import cv2
+import numba
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
 from schemas import CameraInfo, Pose
 from schemas.classes import CLASS_ID, CLASSES
+from services.sampler import kernels
 from services.sampler.config import SamplerConfig
 from services.sampler.core import Sampler, depth_range
-from services.sampler.utility import class_pixels, distance_to
+from services.sampler.utility import LABEL_IDS, fixed_point, seed_table
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
 REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "sampler" / "reference.py"
@@ -145,15 +148,16 @@ def reference_select(labels, depth, classes, config: SamplerConfig, camera, rng:
 
 def transforms_per_frame(sampler: Sampler, labels, classes) -> int:
     table = sampler.table(classes)
-    groups = [ids for ids, _ in table.obstacles] + ([table.interest_ids] if table.interest_ids else [])
-    return sum(bool(cv2.countNonZero(class_pixels(labels, ids))) for ids in groups)
+    groups = [ids for ids, c_b in table.obstacles if c_b != 0] + ([table.interest_ids] if table.interest_ids else [])
+    seen = np.bincount(labels.ravel(), minlength=LABEL_IDS) > 0
+    return sum(bool(seen[list(ids)].any()) for ids in groups)
 
 
 def bench_size(width: int, height: int, args: argparse.Namespace) -> dict:
     source, data = frames(args.frames, width, height, args.seed, args.synthetic)
     config = SamplerConfig(seed=args.seed)
     sampler = Sampler(config)
-    for labels, depth, classes, camera in data[:2]:  # warm caches (role tables, allocator)
+    for labels, depth, classes, camera in data[:2]:  # warm up (numba JIT or cache, role tables, buffers)
         sampler.select(labels, depth, classes, camera)
     ours, ours_cpu, u_only, uniform = [], [], [], []
     uniform_sampler = Sampler(config.updated({"mode": "uniform"}))
@@ -164,8 +168,10 @@ def bench_size(width: int, height: int, args: argparse.Namespace) -> dict:
             ours_cpu.append(cpu)
             u_only.append(timed(sampler.utility_map, labels, depth, classes, camera)[0])
             uniform.append(timed(uniform_sampler.select, labels, depth, classes, camera)[0])
-    first_class = (data[0][0] != data[0][0].flat[0]).view(np.uint8)  # cost hardly depends on the content
-    dt_ms = [timed(distance_to, first_class)[0] for _ in range(20)]
+    # One class's two sweeps over the full image (the cost hardly depends on the content).
+    _, axial, diagonal = fixed_point(height, width)
+    dist, seed = np.empty((height + 2, width + 2), np.int32), seed_table((int(data[0][0].flat[0]),))
+    dt_ms = [timed(kernels.chamfer, dist, data[0][0], seed, axial, diagonal)[0] for _ in range(21)][1:]
 
     ref_ms, du, dp = [], 0.0, 0.0
     reference.grid_graph(height, width)  # the graph depends on the shape only
@@ -194,7 +200,7 @@ def main(argv: list[str]) -> int:
     cv2.setNumThreads(args.threads)
     load_before = os.getloadavg()
     rows = [bench_size(*map(int, size.split("x")), args) for size in args.sizes]
-    env = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(), "cv2": cv2.__version__,
+    env = {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(), "cv2": cv2.__version__, "numba": numba.__version__,
            "cv2_threads": cv2.getNumThreads(), "loadavg_before": load_before, "loadavg_after": os.getloadavg()}
 
     table = Table(title=f"sampler: U + P + {SamplerConfig().m} samples per frame, ms (OpenCV threads {env['cv2_threads']})")

@@ -1,11 +1,11 @@
-"""The per-pixel utility U(i) of eq. (1), vectorised with OpenCV on float32.
+"""The per-pixel utility U(i) of eq. (1), in float32, with the per-pixel loops in kernels.py (numba).
 
 Conventions (the reference in tests/sampler/reference.py follows the same ones):
 - k_i counts the traversable pixels among the 8 neighbours; neighbours outside the image count as
   not traversable.
-- D is OpenCV's 3x3 chamfer distance (``cv2.distanceTransform``, ``DIST_L2``, mask 3): steps of
-  0.955 along rows/columns and 1.3693 diagonally, the quasi-Euclidean grassfire metric of the paper.
-  A pixel of the class itself has D = 0; an absent class adds no term.
+- D is the 3x3 chamfer distance of OpenCV's ``DIST_L2`` mask 3: steps of 0.955 along rows/columns
+  and 1.3693 diagonally, the quasi-Euclidean grassfire metric of the paper, summed in fixed point
+  (``fixed_point``). A pixel of the class itself has D = 0; an absent class adds no term.
 - Obstacle classes each get their own transform: sum_j c_bj / D_ij^2 is not a function of the
   distance to their union. Interest classes share one transform: D_l is the distance to the nearest
   pixel of any of them.
@@ -14,16 +14,19 @@ Conventions (the reference in tests/sampler/reference.py follows the same ones):
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
 
+from services.sampler import kernels
 from services.sampler.config import SamplerConfig
 
 LABEL_IDS = 256
-MIN_EXP_ARG = -87.0
-Box = tuple[int, int, int, int]  # x, y, width, height
+MIN_EXP_ARG = -87.0  # below it e^x is under float32's smallest normal: 0 to float precision
+AXIAL, DIAGONAL = float(np.float32(0.955)), float(np.float32(1.3693))  # OpenCV's DIST_L2 3x3 steps
 
 
 @dataclass(frozen=True)
@@ -80,51 +83,60 @@ def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:
     return cv2.inRange(depth, float(z_min), float(z_max))
 
 
-def class_pixels(labels: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:
-    """uint8 image, 1 on the class (any of ``ids``) and 0 elsewhere."""
-    if len(ids) == 1:
-        return (labels == ids[0]).view(np.uint8)
-    lut = np.zeros(LABEL_IDS, np.uint8)
-    lut[list(ids)] = 1
-    return cv2.LUT(labels, lut)
+def fixed_point(height: int, width: int) -> tuple[int, np.int32, np.int32]:
+    """Fraction bits (up to 20) and the two steps in them; every distance in the image stays below
+    kernels.INF: a shortest path has at most max(H, W) steps of at most 1.37 pixels each."""
+    shift = min(20, 30 - (int(max(height, width) * 1.37) + 1).bit_length())
+    return shift, np.int32(round(AXIAL * 2**shift)), np.int32(round(DIAGONAL * 2**shift))
 
 
-def distance_to(not_class: np.ndarray) -> np.ndarray:
-    """Chamfer distance of every pixel to the nearest zero pixel of ``not_class``."""
-    return cv2.distanceTransform(not_class, cv2.DIST_L2, cv2.DIST_MASK_3)
+@lru_cache(maxsize=8)
+def exp_tables(c_c: float, shift: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """e^(1 - c_c D) for D = v / 2^shift as ta[v >> shift] tb[middle bits of v] tc[low bits of v].
 
-
-def union(a: Box, b: Box) -> Box:
-    x, y = min(a[0], b[0]), min(a[1], b[1])
-    return x, y, max(a[0] + a[2], b[0] + b[2]) - x, max(a[1] + a[3], b[1] + b[3]) - y
-
-
-def distance_in(labels: np.ndarray, ids: tuple[int, ...], box: Box) -> np.ndarray | None:
-    """D from each pixel of ``box`` to the class; None when the class is not in view.
-
-    The transform runs on the bounding box of ``box`` and the class only. That is exact: a shortest
-    chamfer path between two pixels stays in their bounding box, so every pixel of ``box`` and every
-    pixel of the class are in the crop, and so is the path between them.
+    ta is 0 from the first whole pixel whose bucket reaches below MIN_EXP_ARG, so a product is 0 or
+    at least e^MIN_EXP_ARG: never a (slow) denormal.
     """
-    target = class_pixels(labels, ids)
-    found = cv2.boundingRect(target)
-    if found[2] == 0:
-        return None
-    x, y, w, h = union(box, found)
-    d = distance_to((target[y : y + h, x : x + w] == 0).view(np.uint8))
-    return d[box[1] - y : box[1] - y + box[3], box[0] - x : box[0] - x + box[2]]
+    whole = np.arange((kernels.INF >> shift) + 1, dtype=np.float64)
+    ta = np.where(1 - c_c * (whole + 1) >= MIN_EXP_ARG, np.exp(1 - c_c * whole), 0.0)
+    tb = np.exp(-c_c * np.arange(1 << (shift - kernels.LO_BITS)) * 2.0 ** (kernels.LO_BITS - shift))
+    tc = np.exp(-c_c * np.arange(1 << kernels.LO_BITS) * 2.0**-shift)
+    return ta, tb, tc
 
 
-def neighbour_count(traversable: np.ndarray, box: Box) -> np.ndarray:
-    """k_i over ``box``: the 3x3 box sum minus the pixel, on the box grown by one pixel where the
-    image allows (zero padding only outside the image, i.e. outside counts as not traversable)."""
-    x0, y0 = max(box[0] - 1, 0), max(box[1] - 1, 0)
-    x1 = min(box[0] + box[2] + 1, traversable.shape[1])
-    y1 = min(box[1] + box[3] + 1, traversable.shape[0])
-    t = traversable[y0:y1, x0:x1]
-    k = cv2.boxFilter(t, cv2.CV_32F, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    k = cv2.subtract(k, t, dtype=cv2.CV_32F)
-    return k[box[1] - y0 : box[1] - y0 + box[3], box[0] - x0 : box[0] - x0 + box[2]]
+class _Scratch(threading.local):
+    """Buffers reused across frames of one size (fresh ones of several MB cost page faults per frame)."""
+
+    shape: tuple[int, int] = (0, 0)
+
+    def get(self, height: int, width: int) -> _Scratch:
+        if self.shape != (height, width):
+            self.shape = (height, width)
+            self.dist = np.empty((height + 2, width + 2), np.int32)
+            self.trav = np.zeros((height + 2, width + 2), np.uint8)  # the border stays 0: outside
+            self.acc = np.empty((height, width), np.float32)
+        return self
+
+
+_scratch = _Scratch()
+
+
+def seed_table(ids: tuple[int, ...]) -> np.ndarray:
+    """Per label id: 0 on the class, INF elsewhere (the chamfer transform's start)."""
+    seed = np.full(LABEL_IDS, kernels.INF, np.int32)
+    seed[list(ids)] = 0
+    return seed
+
+
+def distance_to(target: np.ndarray) -> np.ndarray:
+    """The kernels' chamfer distance (float64) from every pixel to the nearest nonzero pixel of
+    ``target``; inf where there is none."""
+    height, width = target.shape
+    shift, axial, diagonal = fixed_point(height, width)
+    d = _scratch.get(height, width).dist
+    kernels.chamfer(d, (target != 0).view(np.uint8), seed_table((1,)), axial, diagonal)
+    d = d[1:-1, 1:-1]
+    return np.where(d < kernels.INF, d * 2.0**-shift, np.inf)
 
 
 def utility(
@@ -136,42 +148,39 @@ def utility(
 ) -> np.ndarray:
     """U(i) for every pixel, float32, shape of ``labels``.
 
-    Eq. (1) is evaluated on the bounding box of the traversable pixels with valid depth (the only
-    pixels it applies to); everything else holds its class's fixed utility or 0.
+    One pass for the fixed utilities and for where the drive pixels and the classes are; then eq. (1)
+    on the drive rows, term by term, each distance transform only on the rows that span its class
+    and the drive pixels.
     """
-    traversable = cv2.LUT(labels, table.traversable)
-    valid = valid_depth(depth, *z_range)
-    drive = cv2.bitwise_and(valid, traversable)
-    out = cv2.copyTo(cv2.LUT(labels, table.base), valid)  # baseline / interest values where depth is valid
-    box = cv2.boundingRect(drive)
-    if box[2] == 0:
+    height, width = labels.shape
+    work = _scratch.get(height, width)
+    out = np.empty((height, width), np.float32)
+    drive_cols = np.empty((height, 2), np.int64)
+    first_row = np.full(LABEL_IDS, -1, np.int64)
+    z_min, z_max = float(z_range[0]), float(z_range[1])  # float64: compared as numpy compares
+    kernels.fixed_terms(labels, depth, z_min, z_max, table.traversable, table.base, out, work.trav, drive_cols, first_row)
+    drive = np.flatnonzero(drive_cols[:, 0] <= drive_cols[:, 1])
+    if len(drive) == 0:
         return out
-    region = (slice(box[1], box[1] + box[3]), slice(box[0], box[0] + box[2]))
-
-    # c_a k_i, with one c_a per traversable class when they differ.
-    u = neighbour_count(traversable, box)
+    top, bottom = int(drive[0]), int(drive[-1])
     single = table.single_c_a
-    u *= cv2.LUT(labels[region], table.c_a) if single is None else np.float32(single)
+    c_a = table.c_a if single is None else np.array([single], np.float32)
+    kernels.neighbour_terms(labels, work.trav, drive_cols, top, bottom, c_a, single is None, work.acc)
 
-    # - sum_j c_bj / D_ij^2, one transform per obstacle class in view.
-    for ids, c_b in table.obstacles:
-        d = distance_in(labels, ids, box) if c_b != 0 else None
-        if d is not None:
-            d = cv2.multiply(d, d)
-            with np.errstate(divide="ignore"):  # D = 0 only on the class itself, never a drive pixel
-                u -= np.divide(np.float32(c_b), d, out=d)
+    # - sum_j c_bj / D_ij^2 for the obstacle classes in view, then + e^(1 - c_c D_l) if an object of
+    # interest is (c_b 0 marks the interest set).
+    shift, axial, diagonal = fixed_point(height, width)
+    terms = [(ids, np.float32(c_b)) for ids, c_b in table.obstacles if c_b != 0]
+    terms += [(table.interest_ids, np.float32(0.0))] if table.interest_ids else []
+    for ids, c_b in terms:
+        rows = first_row[list(ids)]
+        if rows.max() >= 0:  # in view
+            kernels.distance_terms(work.dist, labels, seed_table(ids), min(top, int(rows[rows >= 0].min())), top,
+                                   drive_cols, c_b,
+                                   exp_tables(float(config.c_c), shift), axial, diagonal, np.float32(2.0**-shift),
+                                   work.acc)
 
-    # + e^(1 - c_c D_l), nothing when no object of interest is in view.
-    d = distance_in(labels, table.interest_ids, box) if table.interest_ids else None
-    if d is not None:
-        arg = cv2.scaleAdd(d, -config.c_c, np.ones_like(d))
-        # Below -87 e^x is under float32's smallest normal: 0 to float precision, and denormals are slow.
-        u += cv2.exp(np.maximum(arg, np.float32(MIN_EXP_ARG), out=arg))
-
-    # + c_d z_i and the rectification; NaN or inf where depth is invalid, which the mask drops.
-    u = cv2.scaleAdd(depth[region], config.c_d, u)
-    np.maximum(u, np.float32(0.0), out=u)
-    np.copyto(out[region], u, where=drive[region].view(bool))
+    kernels.depth_term(depth, work.trav, drive_cols, top, bottom, z_min, z_max, np.float32(config.c_d), work.acc, out)
     return out
 
 

@@ -75,10 +75,11 @@ def test_ours_equals_the_reference_when_traversable_pixels_fill_only_part_of_the
     np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-4)
 
 
-def test_opencv_chamfer_equals_dijkstra_on_the_same_step_costs():
+def test_fixed_point_chamfer_equals_dijkstra_on_the_same_step_costs():
     rng = np.random.default_rng(5)
     for density in (0.0005, 0.01, 0.3):
         target = rng.random((90, 120)) < density
-        ours = distance_to(np.where(target, 0, 1).astype(np.uint8))
-        np.testing.assert_allclose(ours, reference.distance_to(target), rtol=1e-5, atol=1e-5)
+        # 20 fraction bits: the steps are within 5e-7 of 0.955 and 1.3693.
+        np.testing.assert_allclose(distance_to(target), reference.distance_to(target), rtol=1e-6, atol=1e-6)
     assert np.isinf(reference.distance_to(np.zeros((3, 3), bool))).all()
+    assert np.isinf(distance_to(np.zeros((3, 3), bool))).all()
