@@ -29,7 +29,7 @@ from schemas.classes import CLASS_ID, CLASSES
 from services.sampler import kernels
 from services.sampler.config import SamplerConfig
 from services.sampler.core import Sampler, depth_range
-from services.sampler.utility import LABEL_IDS, fixed_point, seed_table
+from services.sampler.utility import LABEL_IDS, fixed_point
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
 REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "sampler" / "reference.py"
@@ -168,10 +168,10 @@ def bench_size(width: int, height: int, args: argparse.Namespace) -> dict:
             ours_cpu.append(cpu)
             u_only.append(timed(sampler.utility_map, labels, depth, classes, camera)[0])
             uniform.append(timed(uniform_sampler.select, labels, depth, classes, camera)[0])
-    # One class's two sweeps over the full image (the cost hardly depends on the content).
+    # One class's sweeps and scans over the full image (the cost hardly depends on the content).
     _, axial, diagonal = fixed_point(height, width)
-    dist, seed = np.empty((height + 2, width + 2), np.int32), seed_table((int(data[0][0].flat[0]),))
-    dt_ms = [timed(kernels.chamfer, dist, data[0][0], seed, axial, diagonal)[0] for _ in range(21)][1:]
+    dist, ids = np.empty((height + 2, width + 2), np.int32), data[0][0].ravel()[:1].copy()
+    dt_ms = [timed(kernels.chamfer, dist, data[0][0], ids, axial, diagonal)[0] for _ in range(21)][1:]
 
     ref_ms, du, dp = [], 0.0, 0.0
     reference.grid_graph(height, width)  # the graph depends on the shape only

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import cv2
 import numpy as np
@@ -36,12 +36,13 @@ class RoleTable:
     traversable: np.ndarray  # (256,) uint8, 1 for traversable ids
     c_a: np.ndarray  # (256,) float32, c_a of traversable ids
     base: np.ndarray  # (256,) float32, fixed utility of non-traversable ids (baseline, interest)
+    code: np.ndarray  # (256,) float32, base, or -1 for traversable ids (kernels.fixed_terms)
     interest_ids: tuple[int, ...]  # every object-of-interest id
     obstacles: tuple[tuple[tuple[int, ...], float], ...]  # (ids of one obstacle class, its c_b)
     unknown: tuple[str, ...]  # names in the table with no configured role
     n_classes: int
 
-    @property
+    @cached_property
     def single_c_a(self) -> float | None:
         values = np.unique(self.c_a[self.traversable.astype(bool)])
         return float(values[0]) if len(values) == 1 else None
@@ -75,7 +76,9 @@ def role_table(classes: list[str] | tuple[str, ...], config: SamplerConfig) -> R
         if role.is_interest:
             interest.append(i)
     obstacles = tuple((tuple(ids), obstacle_c_b[name]) for name, ids in obstacle_ids.items())
-    return RoleTable(traversable, c_a, base, tuple(interest), obstacles, tuple(dict.fromkeys(unknown)), len(classes))
+    code = np.where(traversable > 0, np.float32(-1.0), base)
+    return RoleTable(traversable, c_a, base, code, tuple(interest), obstacles, tuple(dict.fromkeys(unknown)),
+                     len(classes))
 
 
 def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:
@@ -121,20 +124,13 @@ class _Scratch(threading.local):
 _scratch = _Scratch()
 
 
-def seed_table(ids: tuple[int, ...]) -> np.ndarray:
-    """Per label id: 0 on the class, INF elsewhere (the chamfer transform's start)."""
-    seed = np.full(LABEL_IDS, kernels.INF, np.int32)
-    seed[list(ids)] = 0
-    return seed
-
-
 def distance_to(target: np.ndarray) -> np.ndarray:
     """The kernels' chamfer distance (float64) from every pixel to the nearest nonzero pixel of
     ``target``; inf where there is none."""
     height, width = target.shape
     shift, axial, diagonal = fixed_point(height, width)
     d = _scratch.get(height, width).dist
-    kernels.chamfer(d, (target != 0).view(np.uint8), seed_table((1,)), axial, diagonal)
+    kernels.chamfer(d, (target != 0).view(np.uint8), np.ones(1, np.uint8), axial, diagonal)
     d = d[1:-1, 1:-1]
     return np.where(d < kernels.INF, d * 2.0**-shift, np.inf)
 
@@ -148,35 +144,36 @@ def utility(
 ) -> np.ndarray:
     """U(i) for every pixel, float32, shape of ``labels``.
 
-    One pass for the fixed utilities and for where the drive pixels and the classes are; then eq. (1)
-    on the drive rows, term by term, each distance transform only on the rows that span its class
-    and the drive pixels.
+    One pass for the fixed utilities, where the drive pixels are and c_a k_i there; one for the rows
+    where the classes with a distance term start; then the other terms of eq. (1) on the drive rows,
+    each distance transform only on the rows that span its class and the drive pixels.
     """
     height, width = labels.shape
     work = _scratch.get(height, width)
     out = np.empty((height, width), np.float32)
     drive_cols = np.empty((height, 2), np.int64)
-    first_row = np.full(LABEL_IDS, -1, np.int64)
     z_min, z_max = float(z_range[0]), float(z_range[1])  # float64: compared as numpy compares
-    kernels.fixed_terms(labels, depth, z_min, z_max, table.traversable, table.base, out, work.trav, drive_cols, first_row)
+    single = table.single_c_a
+    c_a = table.c_a if single is None else np.array([single], np.float32)
+    kernels.fixed_terms(labels, depth, z_min, z_max, table.code, c_a, single is None, out, work.trav, drive_cols,
+                        work.acc)
     drive = np.flatnonzero(drive_cols[:, 0] <= drive_cols[:, 1])
     if len(drive) == 0:
         return out
     top, bottom = int(drive[0]), int(drive[-1])
-    single = table.single_c_a
-    c_a = table.c_a if single is None else np.array([single], np.float32)
-    kernels.neighbour_terms(labels, work.trav, drive_cols, top, bottom, c_a, single is None, work.acc)
 
     # - sum_j c_bj / D_ij^2 for the obstacle classes in view, then + e^(1 - c_c D_l) if an object of
     # interest is (c_b 0 marks the interest set).
     shift, axial, diagonal = fixed_point(height, width)
     terms = [(ids, np.float32(c_b)) for ids, c_b in table.obstacles if c_b != 0]
     terms += [(table.interest_ids, np.float32(0.0))] if table.interest_ids else []
+    first_row = np.full(LABEL_IDS, -1, np.int64)
+    kernels.first_rows(labels, np.unique(np.array([i for ids, _ in terms for i in ids], np.uint8)), first_row)
     for ids, c_b in terms:
         rows = first_row[list(ids)]
         if rows.max() >= 0:  # in view
-            kernels.distance_terms(work.dist, labels, seed_table(ids), min(top, int(rows[rows >= 0].min())), top,
-                                   drive_cols, c_b,
+            kernels.distance_terms(work.dist, labels, np.array(ids, np.uint8), min(top, int(rows[rows >= 0].min())),
+                                   top, drive_cols, c_b,
                                    exp_tables(float(config.c_c), shift), axial, diagonal, np.float32(2.0**-shift),
                                    work.acc)
 
