@@ -69,9 +69,39 @@ def merge_results(path: Path, new: list[dict]) -> list[dict]:
     return results
 
 
+EQUAL_TIME_S = "600"  # Table I also compares the volume every planner had explored by then
+
+
 def _stat(rows: list[dict], key: str) -> str:
-    v = np.array([r[key] for r in rows], dtype=float)
+    v = np.array([r[key] if key != "at" else r.get("volume_at", {}).get(EQUAL_TIME_S, np.nan) for r in rows], float)
     return f"{v.mean():.0f} ± {v.std():.0f}" if key != "coverage" else f"{v.mean():.1f} ± {v.std():.1f}"
+
+
+def plot_tables(path: Path, results: list[dict]) -> None:
+    """Explored volume, mean ± std over seeds: one panel per world (Table I) and the ablations (Table II)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[tuple, list[float]] = {}
+    for r in results:
+        groups.setdefault((r["world"], r["planner"]), []).append(r["explored_volume"])
+    panels = [(w, [p for p in TABLE1_PLANNERS if (w, p) in groups]) for w in WORLDS]
+    panels.append(("campus ablations", sorted(p for w, p in groups if w == "campus" and p.startswith("sge+"))))
+    panels = [(title, names) for title, names in panels if names]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels), 3.4), squeeze=False)
+    for ax, (title, names) in zip(axes[0], panels, strict=True):
+        world = title.split()[0]
+        names = (["sge"] if "ablations" in title else []) + names
+        values = [np.asarray(groups[(world, n)]) for n in names]
+        ax.bar(range(len(names)), [v.mean() for v in values], yerr=[v.std() for v in values], capsize=3)
+        ax.set_xticks(range(len(names)), [n.replace("sge+", "") for n in names], rotation=45, ha="right")
+        ax.set_title(title)
+        ax.set_ylabel("explored volume (m³)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def tables_markdown(results: list[dict], command: str) -> str:
@@ -81,18 +111,20 @@ def tables_markdown(results: list[dict], command: str) -> str:
     lines = [f"Command: `{command}` (runs accumulate in results.json) — mean ± std over the seeds run (n), "
              "in-memory bus, oracle labels, ground-truth pose.", ""]
     lines += ["### Table I analogue — exploration per world and planner (forest_trail: 1200 s budget)", "",
-              "| world | planner | n | volume (m³) | coverage (%) | distance (m) | time (s) | stuck | complete |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              f"| world | planner | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) | distance (m) | time (s) "
+              "| stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|"]
     for (world, planner), rows in sorted(groups.items()):
         if "+" not in planner:
             lines.append(f"| {world} | {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
-                         f"{_stat(rows, 'coverage')} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
+                         f"{_stat(rows, 'at')} | {_stat(rows, 'coverage')} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
                          f"{_stat(rows, 'stuck_events')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table II analogue — ablations on campus", "",
-              "| variant | n | volume (m³) | distance (m) | time (s) | complete |", "|---|---|---|---|---|---|"]
+              f"| variant | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | distance (m) | time (s) | complete |",
+              "|---|---|---|---|---|---|---|"]
     for (world, planner), rows in sorted(groups.items()):
         if world == "campus" and planner.split("+")[0] == "sge" and "trail_interest" not in planner:
-            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'distance')} | "
+            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'at')} | "
+                         f"{_stat(rows, 'distance')} | "
                          f"{_stat(rows, 'time')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table III analogue — forest_trail, 1200 s budget", "",
               "| planner | n | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|---|"]
@@ -129,5 +161,6 @@ def main(argv: list[str]) -> int:
     command = "sge bench exploration " + " ".join(argv)
     markdown = tables_markdown(results, command.strip())
     (args.out / "tables.md").write_text(markdown)
+    plot_tables(args.out / "tables.png", results)
     print(markdown)
     return 0

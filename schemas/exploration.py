@@ -38,7 +38,7 @@ class Plan(Message):
     solve_ms: float = 0.0
 
 
-GoalKind = Literal["explore", "relocate"]
+GoalKind = Literal["explore", "relocate", "look"]  # look: turn in place to face ``yaw``, position unused
 
 
 class NavGoal(Message):
@@ -46,6 +46,7 @@ class NavGoal(Message):
     goal_id: int = Field(ge=0)
     position: Vector3
     kind: GoalKind = "explore"
+    yaw: float | None = None  # rad in the world frame, the heading a "look" goal turns to
     cancel: bool = False
 
 

@@ -178,14 +178,17 @@ class HeightGrid:
         return pred, reachable, dist[reachable], np.linalg.norm(centres - goal_xy, axis=1)
 
     def _free_start(self, cost: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """A robot pushed into its own lethal zone may still drive out of it."""
+        """A robot pushed into its own lethal zone may still drive out of it, but not through the obstacle
+        cells themselves (a bumped door jamb included): only their inflation is freed near the start."""
         if np.isfinite(cost[start[0], start[1]]):
             return cost
+        _, clearance = self.costs()
         cost = cost.copy()
         r = int(np.ceil(0.5 / self.cell))
         lo, hi = np.maximum(start - r, 0), np.minimum(start + r + 1, self.n)
         block = cost[lo[0] : hi[0], lo[1] : hi[1]]
-        block[~np.isfinite(block)] = 1 + 2 * NEAR_COST
+        block[~np.isfinite(block) & (clearance[lo[0] : hi[0], lo[1] : hi[1]] > 0)] = 1 + 2 * NEAR_COST
+        cost[start[0], start[1]] = 1 + 2 * NEAR_COST
         return cost
 
     def _walk_back(self, pred: np.ndarray, start: int, target: int, target_gap: float) -> GridPath:

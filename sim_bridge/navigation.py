@@ -13,6 +13,8 @@ from sim_bridge.vehicle import VehicleState
 
 PROGRESS_STEP = 0.5  # m closer (straight or along the path) that counts as progress
 TURN_IN_PLACE = np.deg2rad(50.0)  # heading error beyond which it stops and turns
+LOOK_TOLERANCE = np.deg2rad(5.0)  # a look goal is reached within this of its heading
+LOOK_GAIN = 3.0  # 1/s, yaw rate per rad of heading error near the end of a look, so it does not overshoot
 
 
 @dataclass
@@ -100,6 +102,8 @@ class Navigator:
         g = self.goal
         if g is None:
             return 0.0, 0.0
+        if g.msg.kind == "look":
+            return self._look(g, state, now)
         goal = g.msg.position
         d = float(np.hypot(goal.x - state.x, goal.y - state.y))
         if d <= self.s.goal_tolerance:
@@ -126,12 +130,38 @@ class Navigator:
             g.next_report = now + self.status_period
         return self._pursue(g.path, state, d)
 
+    def _in_the_clear(self, a, b) -> bool:
+        """The straight move from ``a`` to ``b`` keeps the vehicle's radius off every known obstacle."""
+        _, clearance = self.grid.costs()
+        n = max(2, int(np.ceil(np.hypot(b[0] - a[0], b[1] - a[1]) / (self.grid.cell / 2))))
+        cells = self.grid.to_index(np.linspace(a, b, n))
+        cells = cells[self.grid.inside(cells)]
+        return bool(np.all(clearance[cells[:, 0], cells[:, 1]] >= self.vehicle.radius))
+
+    def _look(self, g: ActiveGoal, state: VehicleState, now: float) -> tuple[float, float]:
+        """Turn in place to the goal's heading (a look around: the camera sees only ahead)."""
+        if g.msg.yaw is None:
+            self._finish(now, "failed", "look goal without yaw")
+            return 0.0, 0.0
+        alpha = _wrap(g.msg.yaw - state.yaw)
+        if abs(alpha) <= LOOK_TOLERANCE:
+            self._finish(now, "reached")
+            return 0.0, 0.0
+        if now - g.started > self.s.progress_timeout_s:
+            self._finish(now, "failed", "no progress")
+            return 0.0, 0.0
+        w_max = np.deg2rad(self.vehicle.max_yaw_rate_deg)
+        return 0.0, float(np.clip(LOOK_GAIN * alpha, -w_max, w_max))
+
     def _pursue(self, path: GridPath, state: VehicleState, goal_distance: float) -> tuple[float, float]:
         """Pure pursuit on the lookahead point; turn in place when it lies well off the heading."""
         xy = path.xy
         k = int(np.argmin(np.linalg.norm(xy - (state.x, state.y), axis=1)))
         ahead = np.nonzero(np.linalg.norm(xy[k:] - (state.x, state.y), axis=1) >= self.s.lookahead_m)[0]
-        target = xy[k + ahead[0]] if len(ahead) else xy[-1]  # the last cell is within tolerance of the goal
+        t = k + ahead[0] if len(ahead) else len(xy) - 1  # the last cell is within tolerance of the goal
+        while t > k + 1 and not self._in_the_clear((state.x, state.y), xy[t]):
+            t -= 1  # a lookahead point past a corner (a door jamb) would cut it: follow the path closer
+        target = xy[t]
         dx, dy = target[0] - state.x, target[1] - state.y
         alpha = _wrap(np.arctan2(dy, dx) - state.yaw)
         w_max = np.deg2rad(self.vehicle.max_yaw_rate_deg)

@@ -58,6 +58,11 @@ class SamplerConfig(ServiceSettings):
     roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)  # merged over simulator_roles()
     unknown_class_role: ClassRole = ClassRole(role="ignore")  # names with no entry in ``roles``
 
+    # Flat hazards the navigation stack cannot see: a pixel whose straight approach strip (the vehicle's
+    # width, laid on the ground) shows one of these classes is not proposed. Empty: no check.
+    approach_hazards: list[str] = Field(default_factory=lambda: ["mud"])
+    approach_half_width: float = Field(default=0.45, ge=0)  # m: the vehicle's half width and a margin
+
     mode: Literal["utility", "uniform"] = "utility"  # uniform: every traversable pixel with valid depth
     replace: bool = False  # False: m distinct pixels (sequential sampling without replacement)
     seed: int = 0

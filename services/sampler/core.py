@@ -1,6 +1,7 @@
 """One frame's waypoint selection: utility U (eq. 1), distribution P (eq. 2), m sampled pixels.
 
-Pure numpy/OpenCV on arrays and schema objects; no bus. Projection lives in ``projection.py``.
+numpy/OpenCV (numba for the draws) on arrays and schema objects; no bus. Projection lives in
+``projection.py``.
 """
 
 from __future__ import annotations
@@ -9,8 +10,10 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numba import njit
 
 from schemas import CameraInfo
+from services.sampler.approach import approach_crosses
 from services.sampler.config import SamplerConfig
 from services.sampler.utility import RoleTable, role_table, uniform, utility, valid_depth
 
@@ -39,6 +42,7 @@ class Selection:
     reason: str = ""  # why nothing was sampled
     unknown_present: tuple[str, ...] = ()  # class names in view that had no role
     ids_beyond_table: bool = False  # label ids >= len(classes) in view
+    crossing_hazard: int = 0  # sampled pixels refused: their approach crosses a hazard class
 
     @property
     def empty(self) -> bool:
@@ -89,16 +93,28 @@ def sample_indices(U: np.ndarray, m: int, rng: np.random.Generator, replace: boo
     return _sample_exactly(U.ravel(), list(chosen), m, rng)
 
 
-def _draw(U: np.ndarray, rows: np.ndarray, row_cdf: np.ndarray, targets: np.ndarray) -> np.ndarray:
+@njit(cache=True, nogil=True, error_model="numpy")
+def _draw(U, rows, row_cdf, targets):
     # side="right" never lands on a zero-weight row or pixel (a flat step of a cdf); the clips only
     # keep round-off at the very top of a cdf from stepping past the last positive row or pixel.
-    last_row = int(np.flatnonzero(rows > 0)[-1])
-    r = np.minimum(np.searchsorted(row_cdf, targets, side="right"), last_row)
-    unique, which = np.unique(r, return_inverse=True)
-    cdf = np.cumsum(U[unique], axis=1, dtype=np.float64)[which]  # (draws, W)
-    offset = np.clip(targets - (row_cdf[r] - rows[r]), 0.0, np.nextafter(cdf[:, -1], 0.0))
-    columns = (cdf <= offset[:, None]).sum(axis=1)  # searchsorted(side="right") row by row
-    return r * U.shape[1] + columns
+    # Compiled: with a few draws, numpy's calls cost more than the arithmetic.
+    last_row = len(rows) - 1
+    while rows[last_row] <= 0:
+        last_row -= 1
+    flat = np.empty(len(targets), np.int64)
+    for n in range(len(targets)):
+        r = min(np.searchsorted(row_cdf, targets[n], side="right"), last_row)
+        row, total = U[r], 0.0
+        for x in row:
+            total += x  # the row's cdf at its end, summed in the same order
+        top = np.nextafter(total, 0.0)
+        offset = min(max(targets[n] - (row_cdf[r] - rows[r]), 0.0), top)
+        column, cdf = 0, np.float64(row[0])
+        while cdf <= offset:  # searchsorted(side="right") on the row's cumulative sum
+            column += 1
+            cdf += row[column]
+        flat[n] = r * U.shape[1] + column
+    return flat
 
 
 def _sample_exactly(flat: np.ndarray, chosen: list[int], m: int, rng: np.random.Generator) -> np.ndarray:
@@ -128,12 +144,14 @@ class Sampler:
         self.config = config
         self.rng = np.random.default_rng(config.seed)
         self._tables: dict[tuple[str, ...], RoleTable] = {}
+        self._hazards: dict[tuple[str, ...], np.ndarray] = {}
 
     def reconfigure(self, config: SamplerConfig) -> None:
         if config.seed != self.config.seed:
             self.rng = np.random.default_rng(config.seed)
         self.config = config
         self._tables.clear()
+        self._hazards.clear()
 
     def table(self, classes: list[str] | tuple[str, ...]) -> RoleTable:
         key = tuple(classes)
@@ -154,6 +172,9 @@ class Sampler:
         rows = row_sums(U)
         flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
+        crossing = approach_crosses(labels, np.column_stack([u, v]), depth.ravel()[flat], camera,
+                                    self.hazards(classes), self.config.approach_half_width)
+        flat, u, v = flat[~crossing], u[~crossing], v[~crossing]
         selection = Selection(
             pixels=np.column_stack([u, v]).astype(np.int32),
             utility=U.ravel()[flat].astype(np.float32),
@@ -161,8 +182,18 @@ class Sampler:
             U=U,
             total=float(rows.sum()),
         )
+        selection.crossing_hazard = int(crossing.sum())
         self._describe(selection, labels, depth, classes, camera)
         return selection
+
+    def hazards(self, classes) -> np.ndarray:
+        """(256,) bool: the ids of ``approach_hazards`` in this name table."""
+        key = tuple(classes)
+        if key not in self._hazards:
+            table = np.zeros(256, bool)
+            table[[i for i, name in enumerate(classes) if name in self.config.approach_hazards]] = True
+            self._hazards[key] = table
+        return self._hazards[key]
 
     def _describe(self, selection: Selection, labels, depth, classes, camera: CameraInfo) -> None:
         """Input warnings, and the reason when nothing could be sampled."""

@@ -97,6 +97,7 @@ class SamplerNode(Node):
             with self.timings.stage("debug_panels"):
                 panels = figure3(labels.data, labels.classes, selection.U, selection.pixels)
             self.bus.publish(SAMPLER_DEBUG, RgbImage(header=header.model_copy(update={"frame_id": "camera"}), data=panels))
+        self.counters["refused_crossing_hazard"] += selection.crossing_hazard
         if selection.empty:
             self.counters["empty_candidates"] += 1
             self.log.debug("no candidates at %.3f: %s", labels.stamp, selection.reason)

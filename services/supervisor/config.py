@@ -35,7 +35,13 @@ class SupervisorConfig(ServiceSettings):
     connect_radius: float = Field(3.5, gt=0)  # m, d_connect
 
     # Mission.
-    completion_idle_s: float = Field(20.0, ge=0)  # s with no valid waypoint, after the start, to complete
+    # With no valid waypoint, turn in place (the camera only sees ahead) before declaring completion.
+    look_around_turns: int = Field(3, ge=0)  # turns of 360 / (turns + 1) degrees; 0 = never look around
+    look_around_after_s: float = Field(2.0, ge=0)  # s with no pending waypoint before each turn
+    # Then drive the graph to the nearest traversed place farther than this from every place looked
+    # around from, and look around there; 0 = never revisit.
+    revisit_spacing: float = Field(6.0, ge=0)  # m
+    completion_idle_s: float = Field(20.0, ge=0)  # s with no valid waypoint and nothing to revisit, to complete
     progress_period_s: float = Field(1.0, gt=0)  # s of message time
 
     # Restart safety: state is written here (atomically) and loaded at start; None = not persisted.

@@ -17,6 +17,7 @@ from services.supervisor.config import SupervisorConfig
 from services.supervisor.errors import ClockWentBack, InvalidInput, StaleGoal, UnknownGoal
 from services.supervisor.explored import ExploredRegion
 from services.supervisor.goals import ActiveGoal, Target, as_tuple, traverse_time
+from services.supervisor.idle import IdleBehaviour
 from services.supervisor.policy import Event, State, transition
 from services.supervisor.relocation import TraversedGraph
 from services.supervisor.taboo import TabooStore, taboo_duration
@@ -34,13 +35,16 @@ class Outbox:
     persist_now: bool = False  # the mission's state changed in a way a restart must not lose
 
 
-class Supervisor:
+class Supervisor(IdleBehaviour):
     def __init__(self, config: SupervisorConfig, counters: Counter | None = None):
         self.config = config
         self.counters = Counter() if counters is None else counters
         self.state = State.STARTING
         self.now = 0.0
         self.robot: np.ndarray | None = None
+        self.heading: float | None = None  # rad, from odometry; a look around turns from it
+        self.looks = 0  # turns made at this place without finding a waypoint
+        self.looked: list[tuple[float, float, float]] = []  # places a whole look around was made from
         self.goal_counter = 0
         self.active: ActiveGoal | None = None
         self.target: Target | None = None
@@ -77,11 +81,12 @@ class Supervisor:
             raise ClockWentBack(f"stamp {stamp:.3f} is {self.now - stamp:.1f} s behind the mission clock")
         self.now = max(self.now, stamp)
 
-    def observe_odom(self, stamp: float, position: np.ndarray) -> None:
-        if not np.all(np.isfinite(position)):
-            raise InvalidInput(f"non-finite robot position {position}")
+    def observe_odom(self, stamp: float, position: np.ndarray, yaw: float | None = None) -> None:
+        if not np.all(np.isfinite(position)) or (yaw is not None and not np.isfinite(yaw)):
+            raise InvalidInput(f"non-finite robot pose {position}, yaw {yaw}")
         self.advance(stamp)
         self.robot = np.asarray(position, dtype=np.float64)
+        self.heading = self.heading if yaw is None else float(yaw)
         if self.graph.update(self.robot):
             self.out.graph_changed = self.out.persist_now = True
         self.step()
@@ -138,16 +143,17 @@ class Supervisor:
             self.out.taboo_changed = self.out.persist_now = True
         goal = self.active
         if goal is not None:
-            if self.robot is not None and np.linalg.norm(goal.array() - self.robot) < self.config.reach_tolerance:
+            near = self.robot is not None and np.linalg.norm(goal.array() - self.robot) < self.config.reach_tolerance
+            if near and goal.kind != "look":
                 self.fire(self._reached_event())
             elif goal.expired(self.now, self.config.expiry_factor):
                 self.fire(Event.EXPIRED)
-        if self.state is State.WAITING and self.now - self.waiting_since >= self.config.completion_idle_s:
-            self.fire(Event.IDLE_TIMEOUT)
+        if self.state is State.WAITING:
+            self._when_idle(self.now - self.waiting_since)
 
     def offer_next(self) -> None:
         """In a state that takes a new goal, commit to the first pending plan waypoint."""
-        if self.state not in (State.STARTING, State.WAITING, State.COMPLETE):
+        if self.state not in (State.STARTING, State.WAITING, State.REVISITING, State.COMPLETE):
             return
         pending = next((t for t in self.plan if t.waypoint_id not in self.finished), None)
         if pending is None:
@@ -167,7 +173,7 @@ class Supervisor:
         return [as_tuple(p) for p in self.graph.relocation_path(self.robot, goal)]
 
     def _reached_event(self) -> Event:
-        if self.state is State.RELOCATING:
+        if self.state in (State.RELOCATING, State.REVISITING):
             return Event.NODE_REACHED if self.relocation_path else Event.PATH_DONE
         return Event.REACHED
 
@@ -184,17 +190,20 @@ class Supervisor:
             self.waiting_since = self.now
             self.offer_next()
 
-    def _send(self, position: tuple[float, float, float], kind: GoalKind) -> None:
+    def _send(self, position: tuple[float, float, float], kind: GoalKind, yaw: float | None = None) -> None:
         self.goal_counter += 1
         distance = float(np.linalg.norm(np.asarray(position) - self.robot))
         t_planned = traverse_time(distance, self.config.nominal_speed, self.config.min_traverse_s)
-        self.active = ActiveGoal(self.goal_counter, position, kind, self.now, t_planned)
+        self.active = ActiveGoal(self.goal_counter, position, kind, self.now, t_planned, yaw=yaw)
         self.out.goals.append(self.active_goal_message())
+        if kind != "look":
+            self.looks = 0  # a new place: it gets its own look around
 
     def active_goal_message(self, cancel: bool = False) -> NavGoal:
         goal = self.active
         return NavGoal(
-            header=Header(stamp=self.now), goal_id=goal.goal_id, position=Vector3.of(goal.position), kind=goal.kind, cancel=cancel
+            header=Header(stamp=self.now), goal_id=goal.goal_id, position=Vector3.of(goal.position), kind=goal.kind,
+            yaw=goal.yaw, cancel=cancel,
         )
 
     def _send_goal(self) -> None:
@@ -208,8 +217,14 @@ class Supervisor:
     def _send_next_node(self) -> None:
         self._send(self.relocation_path.pop(0), "relocate")
 
+    def _drop_failed_leg(self) -> None:
+        if self.graph.drop_edge(self.robot, self.active.array()):
+            self.counters["graph_edges_dropped"] += 1
+            self.out.graph_changed = True
+
     def _abort_relocation(self) -> None:
         self.counters["relocations_aborted"] += 1
+        self._drop_failed_leg()
         self._send_goal()
 
     def _mark_visited(self) -> None:

@@ -31,6 +31,7 @@ class ActiveGoal:
     t_planned: float  # s, estimated traverse time
     path_reported: bool = False  # the estimate came from the nav stack's planned path length
     distance_remaining: float | None = None  # m, last reported by the nav stack
+    yaw: float | None = None  # rad, the heading of a "look" goal
 
     def array(self) -> np.ndarray:
         return np.asarray(self.position)

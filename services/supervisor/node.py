@@ -89,7 +89,7 @@ class SupervisorNode(Node):
         self._flush()
 
     def _on_odom(self, msg: Odometry) -> None:
-        self.core.observe_odom(msg.stamp, msg.pose.position.array())
+        self.core.observe_odom(msg.stamp, msg.pose.position.array(), msg.pose.yaw)
 
     def _on_scan(self, msg: PointCloud) -> None:
         sensor = None if msg.sensor_pose is None else msg.sensor_pose.position.array()

@@ -54,6 +54,32 @@ class TraversedGraph:
             return []
         return [self.positions[i].copy() for i in path[1:]]
 
+    def drop_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Forget the edge between the nodes nearest ``a`` and ``b`` (a leg the nav stack could not drive:
+        edges join nodes by distance alone, e.g. through a wall); True if there was one."""
+        if len(self.positions) == 0:
+            return False
+        u, v = self.nearest(a), self.nearest(b)
+        if not self.graph.has_edge(u, v):
+            return False
+        self.graph.remove_edge(u, v)
+        return True
+
+    def path_to_unlooked(self, robot: np.ndarray, looked: np.ndarray, spacing: float) -> list[np.ndarray]:
+        """Node positions to the node nearest along the graph that is farther than ``spacing`` from every
+        ``looked`` place (v_s excluded); empty when there is none."""
+        if len(self.positions) == 0:
+            return []
+        far = np.ones(len(self.positions), bool)
+        for place in looked:
+            far &= np.linalg.norm(self.positions - place, axis=1) > spacing
+        lengths, paths = nx.single_source_dijkstra(self.graph, self.nearest(robot), weight="weight")
+        reachable = [n for n in lengths if far[n]]
+        if not reachable:
+            return []
+        target = min(reachable, key=lengths.__getitem__)
+        return [self.positions[i].copy() for i in paths[target][1:]] or [self.positions[target].copy()]
+
     def message(self, now: float) -> RelocationGraph:
         edges = np.array(list(self.graph.edges()), dtype=np.int32).reshape(-1, 2)
         return RelocationGraph(header=Header(stamp=now), nodes=self.positions, edges=edges)

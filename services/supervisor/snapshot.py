@@ -29,6 +29,9 @@ def small_state(sup: Supervisor) -> dict:
         "state": str(sup.state),
         "now": sup.now,
         "robot": None if sup.robot is None else sup.robot.tolist(),
+        "heading": sup.heading,
+        "looks": sup.looks,
+        "looked": [list(p) for p in sup.looked],
         "goal_counter": sup.goal_counter,
         "active": goal_to_state(sup.active),
         "target": goal_to_state(sup.target),
@@ -51,6 +54,8 @@ def restore(config: SupervisorConfig, state: dict, counters: Counter | None = No
     sup.state = State(state["state"])
     sup.now = float(state["now"])
     sup.robot = None if state["robot"] is None else np.asarray(state["robot"], dtype=np.float64)
+    sup.heading, sup.looks = state.get("heading"), int(state.get("looks", 0))
+    sup.looked = [tuple(p) for p in state.get("looked", [])]
     sup.goal_counter = int(state["goal_counter"])
     sup.active = goal_from_state(ActiveGoal, state["active"])
     sup.target = goal_from_state(Target, state["target"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import importlib
 import inspect
 import logging
-import tempfile
 from pathlib import Path
 
 from sge.bus import MemoryHub
@@ -38,23 +37,26 @@ def service_classes(module: str) -> tuple[type[ServiceSettings], type[Node]]:
 
 
 def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> MissionRecord:
+    """``state_dir`` None: services keep no state on disk (nothing restarts in one process, and a
+    benchmark sweep should not spend its time on fsync)."""
     hub = MemoryHub(mission.robot)
-    with tempfile.TemporaryDirectory(prefix="sge-state-") as tmp:
-        state = Path(state_dir or tmp)
-        nodes = []
-        for name in services(mission):
-            config_cls, node_cls = service_classes(SERVICES[name].module)
-            values = run_values(mission, name, "state_dir" in config_cls.model_fields, state)
-            if name == "planner":  # virtual time: a wall-clock solver budget would make runs differ
-                values = {**DETERMINISTIC_SOLVER, **values}
-            if name == "sim_bridge":
-                values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
-            nodes.append(node_cls(hub.bus(), config_cls.load(None, **values)))
-        monitor = Monitor(hub.bus())
-        hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
-        for node in nodes:
-            node.close()
-        hub.drain()
+    nodes = []
+    for name in services(mission):
+        config_cls, node_cls = service_classes(SERVICES[name].module)
+        keeps_state = "state_dir" in config_cls.model_fields
+        values = run_values(mission, name, keeps_state and state_dir is not None, Path(state_dir or "."))
+        if keeps_state and state_dir is None:
+            values["state_dir"] = None
+        if name == "planner":  # virtual time: a wall-clock solver budget would make runs differ
+            values = {**DETERMINISTIC_SOLVER, **values}
+        if name == "sim_bridge":
+            values["real_time_factor"] = 1.0  # virtual time: bus time is sim time
+        nodes.append(node_cls(hub.bus(), config_cls.load(None, **values)))
+    monitor = Monitor(hub.bus())
+    hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
+    for node in nodes:
+        node.close()
+    hub.drain()
     log.info("%s on %s seed %d: %s after %.0f s sim", mission.label, mission.world, mission.seed,
              monitor.record.progress.state, monitor.record.sim_time)
     return monitor.record

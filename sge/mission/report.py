@@ -41,8 +41,20 @@ def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = 
         "relocations": record.progress.relocations,
         "taboo_regions_total": len(record.taboo_seen),
         "plans": record.plans,
+        "volume_at": volume_at(record, [c for c in CHECKPOINTS_S if c <= mission.budget_s]),
         **(extra or {}),
     }
+
+
+CHECKPOINTS_S = (300, 600, 900, 1200, 1500, 1800)  # for comparisons at equal time
+
+
+def volume_at(record: MissionRecord, times) -> dict[str, float]:
+    """Explored volume at each sim time (a mission that ended earlier keeps its final volume)."""
+    if not record.metrics_series:
+        return {}
+    t, volume = np.array([(s[0], s[1]) for s in record.metrics_series]).T
+    return {str(c): float(volume[max(np.searchsorted(t, c, side="right") - 1, 0)]) for c in times}
 
 
 def write_results(out: Path, mission: MissionConfig, record: MissionRecord, extra: dict | None = None) -> dict:

@@ -86,7 +86,7 @@ def test_stop_kills_what_a_service_started_itself():
     pgid = launcher.pids()["parent"]
     assert wait_until(lambda: len(group_members(pgid)) == 2, 30)
     launcher.stop()
-    assert group_members(pgid) == []
+    assert wait_until(lambda: group_members(pgid) == [], 5)  # SIGKILL lands asynchronously on the grandchild
 
 
 def test_cli_rejects_unknown_services_and_missing_configs(tmp_path, capsys):

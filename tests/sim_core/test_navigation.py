@@ -63,3 +63,24 @@ def test_geometric_planner_drives_into_mud_and_gets_stuck(tmp_path):
     final = run_goal(sim, 6.0, -5.0)[-1]
     assert (final.state, final.reason) == ("failed", "no progress")
     assert sim.vehicle.stuck_events == 1
+
+
+def test_look_goal_turns_in_place_to_its_heading(tmp_path, box):
+    sim = Simulator(sim_config(tmp_path), box)
+    start = sim.vehicle.state
+    x0, y0, yaw0 = start.x, start.y, start.yaw
+    target = float(np.angle(np.exp(1j * (yaw0 + 2.0))))
+    statuses = [m for _, m in sim.on_goal(NavGoal(goal_id=4, position=Vector3(x=x0, y=y0), kind="look", yaw=target))]
+    while sim.time < 10.0 and sim.nav.goal is not None:
+        statuses += [m for t, m in sim.step() if t.path == "nav/status"]
+    st = sim.vehicle.state
+    assert statuses[-1].state == "reached" and sim.time < 4.0  # 115 degrees at up to 90 deg/s
+    assert abs(np.angle(np.exp(1j * (st.yaw - target)))) <= np.deg2rad(5.0)
+    assert np.hypot(st.x - x0, st.y - y0) < 0.05
+
+
+def test_look_goal_without_a_heading_fails_with_a_reason(tmp_path, box):
+    sim = Simulator(sim_config(tmp_path), box)
+    sim.on_goal(NavGoal(goal_id=5, position=Vector3(x=0.0, y=0.0), kind="look"))
+    statuses = [m for t, m in sim.step() if t.path == "nav/status"]
+    assert (statuses[-1].state, statuses[-1].reason) == ("failed", "look goal without yaw")

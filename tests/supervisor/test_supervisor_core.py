@@ -168,7 +168,7 @@ def test_failed_relocation_leg_goes_straight_to_the_goal():
 
 
 def test_completion_after_idle_time_with_an_empty_plan():
-    sup = make(completion_idle_s=20.0)
+    sup = make(completion_idle_s=20.0, revisit_spacing=0.0)
     sup.observe_plan(plan())
     sup.observe_odom(100.0, np.zeros(3))
     assert sup.state is State.STARTING  # the mission has not started: never complete
@@ -183,6 +183,131 @@ def test_completion_after_idle_time_with_an_empty_plan():
     assert progress.complete and progress.state == "complete" and "no valid waypoint" in progress.reason
     sup.observe_plan(plan([0, 6, 0], ids=[7]))  # a new valid waypoint resumes the mission
     assert sup.state is State.NAVIGATING and not sup.progress().complete
+
+
+def idle_after_a_visit(**config):
+    sup = make(**config)
+    sup.observe_odom(0.0, np.zeros(3), yaw=0.0)
+    sup.observe_plan(plan([3, 0, 0]))
+    sup.observe_nav_status(status(1, "reached", 1.0))
+    sup.observe_plan(plan())
+    return sup
+
+
+def test_look_around_turns_in_quarters_before_completion():
+    sup = idle_after_a_visit(look_around_turns=3, look_around_after_s=2.0, completion_idle_s=20.0, revisit_spacing=0.0)
+    t, headings = 1.0, []
+    for _ in range(3):
+        t += 2.0
+        sup.observe_odom(t, np.zeros(3), yaw=sup.heading)
+        assert sup.state is State.LOOKING and sup.active.kind == "look"
+        assert sup.take().goals[-1].yaw == pytest.approx(sup.active.yaw)
+        headings.append(sup.active.yaw)
+        t += 1.0
+        sup.observe_odom(t, np.zeros(3), yaw=sup.active.yaw)  # the turn is done: the nav reports reached
+        sup.observe_nav_status(status(sup.active.goal_id, "reached", t))
+        assert sup.state is State.WAITING
+    assert np.allclose(np.unwrap(headings), [np.pi / 2, np.pi, 3 * np.pi / 2])
+    assert sup.visited == 1 and sup.failed == 0 and len(sup.taboo) == 0  # a look is not a waypoint
+    sup.observe_odom(t + 19.9, np.zeros(3), yaw=sup.heading)
+    assert sup.state is State.WAITING
+    sup.observe_odom(t + 20.0, np.zeros(3), yaw=sup.heading)
+    assert sup.state is State.COMPLETE
+
+
+def test_a_waypoint_seen_while_looking_is_driven_to_after_the_turn():
+    sup = idle_after_a_visit(look_around_after_s=2.0)
+    sup.observe_odom(3.0, np.zeros(3), yaw=0.0)
+    assert sup.state is State.LOOKING
+    sup.observe_plan(plan([0, 5, 0], ids=[9]))
+    assert sup.state is State.LOOKING  # the turn is not interrupted
+    sup.observe_nav_status(status(sup.active.goal_id, "reached", 4.0))
+    assert sup.state is State.NAVIGATING and sup.target.waypoint_id == 9 and sup.looks == 0
+
+
+def test_an_expired_look_is_cancelled_and_counts_as_a_turn():
+    sup = idle_after_a_visit(look_around_after_s=2.0, min_traverse_s=4.0)
+    sup.observe_odom(3.0, np.zeros(3), yaw=0.0)
+    goal_id = sup.active.goal_id
+    sup.take()
+    sup.observe_odom(9.1, np.zeros(3), yaw=0.0)  # past 150 % of 4 s
+    cancel = sup.take().goals[-1]
+    assert cancel.cancel and cancel.goal_id == goal_id and sup.looks == 1 and sup.failed == 0
+
+
+def look_around(sup, t):
+    """Play the nav stack through a whole look around; returns the time after it."""
+    while sup.state in (State.WAITING, State.LOOKING) and sup.looks < sup.config.look_around_turns:
+        t += 2.0
+        sup.observe_odom(t, sup.robot, yaw=sup.heading)
+        if sup.state is State.LOOKING:
+            sup.observe_nav_status(status(sup.active.goal_id, "reached", t + 1.0))
+            t += 1.0
+    return t
+
+
+def test_revisit_drives_the_graph_to_the_nearest_place_not_looked_around_from():
+    sup = make(revisit_spacing=6.0, look_around_after_s=2.0, node_spacing=2.0, connect_radius=3.5)
+    drive(sup, [0, 0, 0], [20, 0, 0], 0.0, 20.0, steps=41)  # graph nodes every ~2 m along x
+    sup.observe_odom(20.0, np.array([20.0, 0, 0]), yaw=0.0)
+    sup.observe_plan(plan([20.5, 0, 0]))
+    sup.observe_nav_status(status(1, "reached", 21.0))
+    t = look_around(sup, 21.0)
+    assert sup.looked == [(20.0, 0.0, 0.0)] and sup.state is State.WAITING
+    sup.observe_odom(t + 2.0, np.array([20.0, 0, 0]), yaw=0.0)
+    assert sup.state is State.REVISITING and sup.active.kind == "relocate"
+    legs = [sup.active.position] + sup.relocation_path
+    nodes = sup.graph.positions[:, 0]
+    assert legs[-1][0] == nodes[nodes < 14.0].max()  # the first node farther than 6 m back along the graph
+    for leg in legs:
+        sup.observe_odom(sup.now + 2.0, np.asarray(leg), yaw=np.pi)
+    assert sup.state is State.WAITING and sup.looks == 0 and len(sup.looked) == 2
+    assert sup.counters["revisits"] == 1
+
+
+def test_a_failed_revisit_leg_drops_its_edge_and_marks_the_place_looked_at():
+    sup = make(revisit_spacing=6.0, look_around_turns=0, look_around_after_s=2.0)
+    drive(sup, [0, 0, 0], [20, 0, 0], 0.0, 20.0, steps=41)
+    sup.observe_plan(plan([20.5, 0, 0]))
+    sup.observe_nav_status(status(1, "reached", 21.0))
+    sup.looked = [(20.0, 0.0, 0.0)]
+    sup.observe_odom(23.0, np.array([20.0, 0, 0]))
+    assert sup.state is State.REVISITING
+    target, edges = (sup.relocation_path or [sup.active.position])[-1], sup.graph.graph.number_of_edges()
+    sup.observe_nav_status(status(sup.active.goal_id, "failed", 24.0, reason="no path"))
+    assert sup.state is State.WAITING and sup.looked[-1] == target
+    assert sup.graph.graph.number_of_edges() == edges - 1 and sup.counters["graph_edges_dropped"] == 1
+    assert sup.failed == 0 and len(sup.taboo) == 0  # a revisit is not a waypoint
+
+
+def test_a_waypoint_seen_while_revisiting_takes_over():
+    sup = make(revisit_spacing=6.0, look_around_turns=0, look_around_after_s=2.0)
+    drive(sup, [0, 0, 0], [20, 0, 0], 0.0, 20.0, steps=41)
+    sup.observe_plan(plan([20.5, 0, 0]))
+    sup.observe_nav_status(status(1, "reached", 21.0))
+    sup.observe_odom(23.0, np.array([20.0, 0, 0]))
+    assert sup.state is State.REVISITING
+    sup.observe_plan(plan([18.0, 3.0, 0.0], ids=[5]))
+    assert sup.state is State.NAVIGATING and sup.active.kind == "explore" and sup.target.waypoint_id == 5
+
+
+def test_completion_once_every_traversed_place_was_looked_around_from():
+    sup = make(revisit_spacing=6.0, look_around_after_s=2.0, completion_idle_s=20.0)
+    drive(sup, [0, 0, 0], [5, 0, 0], 0.0, 5.0, steps=6)  # every node within 6 m of the end
+    sup.observe_odom(5.0, np.array([5.0, 0, 0]), yaw=0.0)
+    sup.observe_plan(plan([5.5, 0, 0]))
+    sup.observe_nav_status(status(1, "reached", 6.0))
+    t = look_around(sup, 6.0)
+    sup.observe_odom(t + 19.9, np.array([5.0, 0, 0]), yaw=0.0)
+    assert sup.state is State.WAITING
+    sup.observe_odom(t + 20.0, np.array([5.0, 0, 0]), yaw=0.0)
+    assert sup.state is State.COMPLETE
+
+
+def test_no_look_around_when_switched_off():
+    sup = idle_after_a_visit(look_around_turns=0, revisit_spacing=0.0, completion_idle_s=20.0)
+    sup.observe_odom(21.0, np.zeros(3), yaw=0.0)
+    assert sup.state is State.COMPLETE
 
 
 def test_explored_updates_are_incremental_with_a_periodic_full_set():

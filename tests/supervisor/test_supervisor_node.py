@@ -101,13 +101,25 @@ def test_progress_is_published_at_1_hz_of_message_time_without_changes():
 
 
 def test_completion_is_reported_on_progress():
-    h = Harness(completion_idle_s=20.0)
+    h = Harness(completion_idle_s=20.0, look_around_turns=0, revisit_spacing=0.0)
     h.odom(0.0, 0.0)
     h.plan([2, 0, 0], ids=[1])
     h.status(1, "reached", 1.0)
     h.plan(ids=[])
     h.odom(21.0, 0.0)
     assert h.got["progress"][-1].complete and h.got["progress"][-1].state == "complete"
+
+
+def test_look_around_goals_carry_the_heading_from_odometry():
+    h = Harness(look_around_after_s=2.0, look_around_turns=3)
+    h.send(ODOM, Odometry(header=Header(stamp=0.0), pose=Pose.planar(0.0, 0.0, yaw=0.5)))
+    h.plan([2, 0, 0], ids=[1])
+    h.status(1, "reached", 1.0)
+    h.plan(ids=[])
+    h.send(ODOM, Odometry(header=Header(stamp=3.5), pose=Pose.planar(2.0, 0.0, yaw=0.5)))
+    look = h.got["goals"][-1]
+    assert look.kind == "look" and np.isclose(look.yaw, 0.5 + np.pi / 2) and look.position.x == 2.0
+    assert h.got["progress"][-1].state == "looking"
 
 
 def test_bad_inputs_are_logged_and_counted():
