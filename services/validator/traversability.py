@@ -147,6 +147,18 @@ class TraversabilityMap:
         fx, fy = np.clip(foot[..., 0], 0, self.n - 1), np.clip(foot[..., 1], 0, self.n - 1)
         return np.any(lay.obstacle[fx, fy] & foot_in, axis=1), np.any(lay.steep[fx, fy] & foot_in, axis=1)
 
+    def _above_nearby_ground(self, points: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+        """A candidate over an unobserved cell (between LiDAR rings) still has to be near the lowest
+        observed ground within ``ground_radius``, up to the slope limit: a camera pixel labelled as a
+        baseline class up in a canopy is not a place to drive to."""
+        r = int(np.ceil(self.s.ground_radius / self.s.cell_size))
+        allowed = self.s.ground_tolerance + self.s.ground_radius * self._tan
+        out = np.zeros(len(points), bool)
+        for i, (x, y) in enumerate(zip(cx.tolist(), cy.tolist(), strict=True)):
+            ground = self.zmin[max(x - r, 0) : x + r + 1, max(y - r, 0) : y + r + 1].min()
+            out[i] = np.isfinite(ground) and abs(points[i, 2] - ground) > allowed
+        return out
+
     def _reasons(self, points: np.ndarray, near) -> np.ndarray:
         reasons = np.full(len(points), OK, dtype=object)
         if len(points) == 0:
@@ -160,6 +172,7 @@ class TraversabilityMap:
         own_observed = inside & np.isfinite(self.zmin[cx, cy])
         near_obstacle, near_steep = near(cells)
         off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > self.s.ground_tolerance)
+        off_ground |= inside & ~own_observed & self._above_nearby_ground(points, cx, cy)
         unobserved = ~own_observed & (self.s.unobserved == "reject")
         reasons[off_ground] = OFF_GROUND
         reasons[near_steep] = SLOPE

@@ -78,3 +78,13 @@ def test_map_update_ignores_non_finite_points():
     m = TraversabilityMap(TraversabilitySettings())
     assert m.insert(np.vstack([ground, [[np.nan, 0.0, 0.0], [1.0, np.inf, 0.0]]]), ROBOT) == len(ground)
     assert m.classify(np.array([[1.0, 1.0, 0.0]])).tolist() == [""]
+
+
+def test_candidate_in_a_canopy_over_an_unobserved_gap_is_off_ground():
+    points = flat()
+    gap = (np.abs(points[:, 0] - 6.0) < 0.6) & (np.abs(points[:, 1]) < 0.6)  # between two LiDAR rings
+    m = grid(points[~gap], unobserved="accept")
+    canopy, on_the_ground = [6.0, 0.0, 3.5], [6.0, 0.0, 0.1]
+    assert m.classify(np.array([canopy, on_the_ground])).tolist() == [OFF_GROUND, ""]
+    far_from_any_return = np.array([[6.0, 0.0, 3.5]])
+    assert grid(flat(extent=2.0), unobserved="accept").classify(far_from_any_return).tolist() == [""]
