@@ -1,0 +1,30 @@
+"""The exploration benchmark's bookkeeping: volume at equal times, the Markdown tables, the plot."""
+
+from pathlib import Path
+
+from bench.exploration import plot_tables, tables_markdown
+from sge.mission.monitor import MissionRecord
+from sge.mission.report import volume_at
+
+
+def row(world, planner, seed, volume, at600):
+    return {"world": world, "planner": planner, "seed": seed, "explored_volume": volume, "coverage": volume / 100,
+            "distance": 10.0 * seed, "time": 600.0, "stuck_events": seed, "complete": seed == 0,
+            "class_share": {"trail": 0.5}, "volume_at": {"600": at600}}
+
+
+def test_volume_at_takes_the_last_sample_at_or_before_each_time_and_keeps_the_final_one():
+    record = MissionRecord(metrics_series=[(0.0, 0.0, 0.0), (299.5, 10.0, 1.0), (300.0, 12.0, 1.0), (700.0, 30.0, 2.0)])
+    assert volume_at(record, [100, 300, 600, 1800]) == {"100": 0.0, "300": 12.0, "600": 12.0, "1800": 30.0}
+    assert volume_at(MissionRecord(), [300]) == {}
+
+
+def test_tables_name_every_group_with_mean_std_and_n(tmp_path: Path):
+    rows = [row("campus", "sge", 0, 1000.0, 500.0), row("campus", "sge", 1, 1200.0, 700.0),
+            row("campus", "sge+no_taboo", 0, 900.0, 400.0), row("forest_trail", "sge+trail_interest", 0, 800.0, 300.0)]
+    md = tables_markdown(rows, "sge bench exploration --seeds 2")
+    assert "| campus | sge | 2 | 1100 ± 100 | 600 ± 100 | 11.0 ± 1.0 |" in md
+    assert "| sge+no_taboo | 1 | 900 ± 0 | 400 ± 0 |" in md
+    assert "| sge+trail_interest | 1 | 800 ± 0 | 0 ± 0 | 50.0 ± 0.0 |" in md
+    plot_tables(tmp_path / "tables.png", rows)
+    assert (tmp_path / "tables.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
