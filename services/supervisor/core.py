@@ -259,7 +259,8 @@ class Supervisor(IdleBehaviour):
         self.active = self.target = None
 
     def _declare_complete(self) -> None:
-        self.reason = f"no valid waypoint for {self.config.completion_idle_s:g} s"
+        self.reason = (f"no valid waypoint for {self.config.completion_idle_s:g} s, after looking around from "
+                       f"{len(self.looked)} place(s)")
 
     def progress(self) -> MissionProgress:
         return MissionProgress(

@@ -18,7 +18,7 @@ class State(StrEnum):
     RELOCATING = "relocating"  # driving the relocation path node by node, exploration paused
     LOOKING = "looking"  # turning in place to let the forward camera see another direction
     REVISITING = "revisiting"  # driving the graph to a traversed place not looked around from yet
-    COMPLETE = "complete"  # no valid waypoint for completion_idle_s; a later plan resumes
+    COMPLETE = "complete"  # no valid waypoint, nothing left to look at or revisit; a later plan resumes
 
 
 class Event(StrEnum):
