@@ -151,6 +151,7 @@ def main(argv: list[str]) -> int:
     jobs.sort(key=lambda j: j["seed"])  # every configuration once before any twice: partial sweeps stay useful
     print(f"{len(jobs)} missions on {args.jobs} process(es)")
     args.out.mkdir(parents=True, exist_ok=True)
+    results = merge_results(args.out / "results.json", [])  # what earlier invocations left, if no job runs
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         for job, result in zip(jobs, pool.imap(_run, jobs), strict=True):
             result["budget_s"] = job["budget_s"]
