@@ -5,12 +5,12 @@
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
 from messages import example  # noqa: E402
+from peer_loop import publish_while_parent_is_alive  # noqa: E402
 
 from schemas.keys import TOPICS  # noqa: E402
 from sge.bus.session import ZenohSettings  # noqa: E402
@@ -25,18 +25,13 @@ def main() -> int:
     bus = ZenohBus("robot", ZenohSettings(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[args.connect]))
     bus.declare_alive("child")
     messages = [(topic, example(topic.model, salt=i)) for i, topic in enumerate(TOPICS)]
-    deadline, seen_parent = time.monotonic() + args.max_seconds, False
+
+    def publish():
+        for topic, msg in messages:
+            bus.publish(topic, msg, service="child")
+
     try:
-        while time.monotonic() < deadline:
-            parent_here = "parent" in bus.alive(timeout=0.3)
-            if seen_parent and not parent_here:
-                return 0
-            seen_parent |= parent_here
-            if parent_here:
-                for topic, msg in messages:
-                    bus.publish(topic, msg, service="child")
-            time.sleep(0.2)
-        return 1
+        return 0 if publish_while_parent_is_alive(bus, publish, args.max_seconds) else 1
     finally:
         bus.close()
 

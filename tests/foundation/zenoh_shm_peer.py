@@ -6,14 +6,18 @@
 import argparse
 import json
 import sys
-import time
+from pathlib import Path
 
 import numpy as np
 
-from schemas import DepthImage, Header, RgbImage
-from schemas.keys import DEPTH, RGB
-from sge.bus.session import ZenohSettings
-from sge.bus.zenoh_bus import ZenohBus
+sys.path.insert(0, str(Path(__file__).parent))
+
+from peer_loop import publish_while_parent_is_alive  # noqa: E402
+
+from schemas import DepthImage, Header, RgbImage  # noqa: E402
+from schemas.keys import DEPTH, RGB  # noqa: E402
+from sge.bus.session import ZenohSettings  # noqa: E402
+from sge.bus.zenoh_bus import ZenohBus  # noqa: E402
 
 
 def large_pair(seed: int = 7) -> tuple[RgbImage, DepthImage]:
@@ -35,19 +39,16 @@ def main() -> int:
     bus = ZenohBus("robot", settings)
     bus.declare_alive("child")
     rgb, depth = large_pair()
-    deadline, seen_parent = time.monotonic() + args.max_seconds, False
+
+    def publish():
+        bus.publish(RGB, rgb, service="child")
+        bus.publish(DEPTH, depth, service="child")
+
     try:
-        while time.monotonic() < deadline:
-            parent_here = "parent" in bus.alive(timeout=0.3)
-            if seen_parent and not parent_here:
-                print(json.dumps(dict(bus.counters)))
-                return 0
-            seen_parent |= parent_here
-            if parent_here:
-                bus.publish(RGB, rgb, service="child")
-                bus.publish(DEPTH, depth, service="child")
-            time.sleep(0.2)
-        return 1
+        if not publish_while_parent_is_alive(bus, publish, args.max_seconds):
+            return 1
+        print(json.dumps(dict(bus.counters)))
+        return 0
     finally:
         bus.close()
 
