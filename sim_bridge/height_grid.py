@@ -146,11 +146,11 @@ class HeightGrid:
 
     def plan(self, start_xy, goal_xy, tolerance: float) -> GridPath | None:
         """Cheapest path from the robot to the goal (or, off the window, towards it); None: no path."""
-        cost, _ = self.costs()
+        cost, clearance = self.costs()
         start = self.to_index(start_xy)
         if not self.inside(start):
             return None
-        cost = self._free_start(cost, start)
+        cost = self._free_start(cost, clearance, start)
         flat_cost = cost.reshape(-1)
         weights = self._lengths * (flat_cost[self._rows] + flat_cost[self._indices]) / 2
         graph = sp.csr_matrix((weights, self._indices, self._indptr), shape=(self.n**2, self.n**2))
@@ -177,12 +177,11 @@ class HeightGrid:
         centres = self.centres(np.column_stack([reachable // self.n, reachable % self.n]))
         return pred, reachable, dist[reachable], np.linalg.norm(centres - goal_xy, axis=1)
 
-    def _free_start(self, cost: np.ndarray, start: np.ndarray) -> np.ndarray:
+    def _free_start(self, cost: np.ndarray, clearance: np.ndarray, start: np.ndarray) -> np.ndarray:
         """A robot pushed into its own lethal zone may still drive out of it, but not through the obstacle
         cells themselves (a bumped door jamb included): only their inflation is freed near the start."""
         if np.isfinite(cost[start[0], start[1]]):
             return cost
-        _, clearance = self.costs()
         cost = cost.copy()
         r = int(np.ceil(0.5 / self.cell))
         lo, hi = np.maximum(start - r, 0), np.minimum(start + r + 1, self.n)

@@ -144,14 +144,12 @@ class Sampler:
         self.config = config
         self.rng = np.random.default_rng(config.seed)
         self._tables: dict[tuple[str, ...], RoleTable] = {}
-        self._hazards: dict[tuple[str, ...], np.ndarray] = {}
 
     def reconfigure(self, config: SamplerConfig) -> None:
         if config.seed != self.config.seed:
             self.rng = np.random.default_rng(config.seed)
         self.config = config
         self._tables.clear()
-        self._hazards.clear()
 
     def table(self, classes: list[str] | tuple[str, ...]) -> RoleTable:
         key = tuple(classes)
@@ -173,7 +171,7 @@ class Sampler:
         flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
         crossing = approach_crosses(labels, np.column_stack([u, v]), depth.ravel()[flat], camera,
-                                    self.hazards(classes), self.config.approach_half_width)
+                                    self.table(classes).hazard, self.config.approach_half_width)
         flat, u, v = flat[~crossing], u[~crossing], v[~crossing]
         selection = Selection(
             pixels=np.column_stack([u, v]).astype(np.int32),
@@ -185,15 +183,6 @@ class Sampler:
         selection.crossing_hazard = int(crossing.sum())
         self._describe(selection, labels, depth, classes, camera)
         return selection
-
-    def hazards(self, classes) -> np.ndarray:
-        """(256,) bool: the ids of ``approach_hazards`` in this name table."""
-        key = tuple(classes)
-        if key not in self._hazards:
-            table = np.zeros(256, bool)
-            table[[i for i, name in enumerate(classes) if name in self.config.approach_hazards]] = True
-            self._hazards[key] = table
-        return self._hazards[key]
 
     def _describe(self, selection: Selection, labels, depth, classes, camera: CameraInfo) -> None:
         """Input warnings, and the reason when nothing could be sampled."""
