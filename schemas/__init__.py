@@ -4,6 +4,7 @@ from schemas.base import Array, Header, Message
 from schemas.codec import DecodeError, decode, encode
 from schemas.exploration import (
     ExploredUpdate,
+    HazardPoints,
     MissionProgress,
     NavGoal,
     NavStatus,
@@ -20,7 +21,7 @@ from schemas.system import ConfigUpdate, Diagnostics, SimClock, SimMetrics, Stag
 
 __all__ = [
     "Array", "CameraInfo", "ConfigUpdate", "DecodeError", "DepthImage", "Diagnostics", "ExploredUpdate",
-    "Header", "LabelImage", "Message", "MissionProgress", "NavGoal", "NavStatus", "Odometry", "Plan",
+    "HazardPoints", "Header", "LabelImage", "Message", "MissionProgress", "NavGoal", "NavStatus", "Odometry", "Plan",
     "PointCloud", "Pose", "PoseStamped", "Quaternion", "RelocationGraph", "RgbImage", "SimClock",
     "SimMetrics", "StageTiming", "TabooList", "ValidatedWaypoints", "Vector3", "WaypointCandidates",
     "WaypointEvent", "decode", "encode",

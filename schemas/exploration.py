@@ -20,6 +20,15 @@ class WaypointCandidates(Message):
     reason: str = ""  # why the set is empty, when it is
 
 
+class HazardPoints(Message):
+    """World points on flat hazards seen in one frame (mud, water: free ground to LiDAR), one per
+    ``cell``-sized square; the navigation stack keeps out of their cells."""
+
+    SCHEMA: ClassVar[str] = "sge.HazardPoints"
+    points: Array("float64", 2, 3)
+    cell: float = Field(gt=0)
+
+
 class ValidatedWaypoints(Message):
     SCHEMA: ClassVar[str] = "sge.ValidatedWaypoints"
     points: Array("float64", 2, 3)

@@ -8,6 +8,7 @@ from enum import Enum
 from schemas.base import Message
 from schemas.exploration import (
     ExploredUpdate,
+    HazardPoints,
     MissionProgress,
     NavGoal,
     NavStatus,
@@ -55,6 +56,7 @@ ODOM = Topic("odometry/odom", Odometry, Stream.SENSOR)
 REGISTERED_SCAN = Topic("odometry/registered_scan", PointCloud, Stream.SENSOR)
 SAMPLER_DEBUG = Topic("sampler/debug", RgbImage, Stream.SENSOR)
 CANDIDATES = Topic("sampler/candidates", WaypointCandidates)
+HAZARDS = Topic("sampler/hazards", HazardPoints)
 WAYPOINTS = Topic("validator/waypoints", ValidatedWaypoints)
 PLAN = Topic("planner/plan", Plan)
 NAV_GOAL = Topic("nav/goal", NavGoal)

@@ -1,7 +1,9 @@
 """The local navigation stack's map: a rolling height grid from LiDAR returns and shortest paths on it.
 
-Like FALCO's terrain map it only knows geometry: a cell is an obstacle when its highest return stands
+Like FALCO's terrain map it knows geometry: a cell is an obstacle when its highest return stands
 more than ``obstacle_height`` above the local ground; mud is flat, so it is free; unknown is free.
+Like CMU's added obstacles (or a Nav2 keep-out layer) it also takes cells marked from outside: the
+hazard cells the sampler sees in the label image (mud, water) count as obstacles too.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from sim_bridge.config import NavSettings
 
 LETHAL_COST = np.inf
 NEAR_COST = 4.0  # extra cost per metre at the vehicle's radius, falling to 0 at the inflation distance
+FREED_COST = 1 + 2 * NEAR_COST  # a lethal cell a robot inside it may drive out over
+HAZARD_ESCAPE_M = 6.0  # a robot standing in a hazard may drive this far over hazard cells to leave it
 
 
 @dataclass
@@ -81,6 +85,7 @@ class HeightGrid:
         self.zmin = np.full((self.n, self.n), np.inf, np.float32)
         self.zmax = np.full((self.n, self.n), -np.inf, np.float32)
         self.bumped = np.zeros((self.n, self.n), bool)
+        self.hazard = np.zeros((self.n, self.n), bool)
         self.origin = self._cell_of(np.asarray(centre_xy, float)) - self.n // 2
         self._indptr, self._indices, self._rows, self._lengths = _neighbour_edges(self.n)
         self._costs: tuple[np.ndarray, np.ndarray] | None = None
@@ -107,6 +112,7 @@ class HeightGrid:
         self.zmin = _shifted(self.zmin, di, dj, np.inf)
         self.zmax = _shifted(self.zmax, di, dj, -np.inf)
         self.bumped = _shifted(self.bumped, di, dj, False)
+        self.hazard = _shifted(self.hazard, di, dj, False)
         self.origin = self.origin + offset
         self._costs = None
 
@@ -123,7 +129,21 @@ class HeightGrid:
             self.bumped[cell[0], cell[1]] = True
             self._costs = None
 
+    def mark_hazards(self, xy: np.ndarray) -> bool:
+        """Mark the cells under these world points as hazards; True when a cell was new."""
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        cells = self.to_index(xy[np.isfinite(xy).all(axis=1)])
+        cells = cells[self.inside(cells)]
+        if not len(cells) or self.hazard[cells[:, 0], cells[:, 1]].all():
+            return False
+        self.hazard[cells[:, 0], cells[:, 1]] = True
+        self._costs = None
+        return True
+
     def obstacles(self) -> np.ndarray:
+        return self.geometric_obstacles() | self.hazard
+
+    def geometric_obstacles(self) -> np.ndarray:
         # the lowest return in the window around each cell (a grey erosion; beyond the edge counts as none)
         window = np.ones((self.s.ground_window, self.s.ground_window), np.uint8)
         ground = cv2.erode(self.zmin, window, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
@@ -179,15 +199,21 @@ class HeightGrid:
 
     def _free_start(self, cost: np.ndarray, clearance: np.ndarray, start: np.ndarray) -> np.ndarray:
         """A robot pushed into its own lethal zone may still drive out of it, but not through the obstacle
-        cells themselves (a bumped door jamb included): only their inflation is freed near the start."""
+        cells themselves (a bumped door jamb included): only their inflation is freed near the start.
+        A robot standing in a hazard (mud it did not see in time) may also drive out over hazard cells."""
         if np.isfinite(cost[start[0], start[1]]):
             return cost
         cost = cost.copy()
-        r = int(np.ceil(0.5 / self.cell))
+        in_hazard = self.hazard[start[0], start[1]]
+        r = int(np.ceil((HAZARD_ESCAPE_M if in_hazard else 0.5) / self.cell))
         lo, hi = np.maximum(start - r, 0), np.minimum(start + r + 1, self.n)
-        block = cost[lo[0] : hi[0], lo[1] : hi[1]]
-        block[~np.isfinite(block) & (clearance[lo[0] : hi[0], lo[1] : hi[1]] > 0)] = 1 + 2 * NEAR_COST
-        cost[start[0], start[1]] = 1 + 2 * NEAR_COST
+        window = (slice(lo[0], hi[0]), slice(lo[1], hi[1]))
+        drivable = clearance[window] > 0
+        if in_hazard:  # a hazard cell that is also tall or bumped stays an obstacle
+            drivable |= self.hazard[window] & ~self.geometric_obstacles()[window]
+        block = cost[window]
+        block[~np.isfinite(block) & drivable] = FREED_COST
+        cost[start[0], start[1]] = FREED_COST
         return cost
 
     def _walk_back(self, pred: np.ndarray, start: int, target: int, target_gap: float) -> GridPath:

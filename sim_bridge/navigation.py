@@ -74,6 +74,12 @@ class Navigator:
         if self.goal is not None and self.goal.path is not None and self._path_blocked(self.goal.path):
             self.goal.next_replan = 0.0
 
+    def add_hazards(self, points_world: np.ndarray) -> None:
+        """Keep-out cells from the semantic layer (mud the LiDAR sees as flat ground); replan across new ones."""
+        if self.grid.mark_hazards(np.asarray(points_world, float).reshape(-1, 3)[:, :2]) and self.goal is not None \
+                and self.goal.path is not None and self._path_blocked(self.goal.path):
+            self.goal.next_replan = 0.0
+
     def on_blocked(self, state: VehicleState) -> None:
         ahead = (state.x + (self.vehicle.radius + 0.1) * np.cos(state.yaw),
                  state.y + (self.vehicle.radius + 0.1) * np.sin(state.yaw))

@@ -1,5 +1,5 @@
-from schemas import NavGoal
-from schemas.keys import METRICS, NAV_GOAL
+from schemas import HazardPoints, NavGoal
+from schemas.keys import HAZARDS, METRICS, NAV_GOAL
 from sge.bus import Bus
 from sge.node import Node
 from sim_bridge.config import SimConfig
@@ -17,6 +17,7 @@ class SimNode(Node):
         self.sim = Simulator(config, world)
         self.finished = False
         bus.subscribe(NAV_GOAL, self.on_goal)
+        bus.subscribe(HAZARDS, self.on_hazards)
         bus.serve(METRICS, self.sim.snapshot)
         bus.timer(config.physics_dt / config.real_time_factor, self.tick)
         self.log.info("world %s (seed %d), spawn %s", self.sim.world.name, config.seed, self.sim.world.spawn)
@@ -29,6 +30,10 @@ class SimNode(Node):
 
     def on_goal(self, goal: NavGoal) -> None:
         self._publish(self.sim.on_goal(goal))
+
+    def on_hazards(self, msg: HazardPoints) -> None:
+        self.counters["hazard_points"] += len(msg.points)
+        self.sim.on_hazards(msg)
 
     def tick(self) -> None:
         if self.finished:

@@ -10,6 +10,7 @@ import numpy as np
 from schemas import (
     CameraInfo,
     DepthImage,
+    HazardPoints,
     Header,
     LabelImage,
     Message,
@@ -111,6 +112,9 @@ class Simulator:
     def on_goal(self, goal: NavGoal) -> Outgoing:
         self.nav.set_goal(goal, self.time, self.vehicle.state)
         return self._drain_status()
+
+    def on_hazards(self, msg: HazardPoints) -> None:
+        self.nav.add_hazards(msg.points)
 
     def step(self) -> Outgoing:
         """Advance one physics step: drive, then publish pose, then any sensor due at this stamp."""

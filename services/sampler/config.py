@@ -58,10 +58,13 @@ class SamplerConfig(ServiceSettings):
     roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)  # merged over simulator_roles()
     unknown_class_role: ClassRole = ClassRole(role="ignore")  # names with no entry in ``roles``
 
-    # Flat hazards the navigation stack cannot see: a pixel whose straight approach strip (the vehicle's
-    # width, laid on the ground) shows one of these classes is not proposed. Empty: no check.
-    approach_hazards: list[str] = Field(default_factory=lambda: ["mud"])
+    # Flat hazards the navigation stack's geometry cannot see. A pixel whose straight approach strip (the
+    # vehicle's width, laid on the ground) shows one is not proposed, and their pixels go to the navigation
+    # stack as world points to keep out of (HAZARDS). Empty: neither.
+    hazards: list[str] = Field(default_factory=lambda: ["mud"])
     approach_half_width: float = Field(default=0.45, ge=0)  # m: the vehicle's half width and a margin
+    hazard_stride: int = Field(default=2, ge=1)  # every n-th row and column of hazard pixels is projected
+    hazard_cell: float = Field(default=0.25, gt=0)  # m: one published point per square this wide
 
     mode: Literal["utility", "uniform"] = "utility"  # uniform: every traversable pixel with valid depth
     replace: bool = False  # False: m distinct pixels (sequential sampling without replacement)

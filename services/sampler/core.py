@@ -6,7 +6,7 @@ numpy/OpenCV (numba for the draws) on arrays and schema objects; no bus. Project
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -15,6 +15,7 @@ from numba import njit
 from schemas import CameraInfo
 from services.sampler.approach import approach_crosses
 from services.sampler.config import SamplerConfig
+from services.sampler.hazards import hazard_pixels
 from services.sampler.utility import RoleTable, role_table, uniform, utility, valid_depth
 
 MAX_DRAWS_PER_SAMPLE = 64  # rejection draws per wanted pixel before the exact fallback
@@ -43,6 +44,12 @@ class Selection:
     unknown_present: tuple[str, ...] = ()  # class names in view that had no role
     ids_beyond_table: bool = False  # label ids >= len(classes) in view
     crossing_hazard: int = 0  # sampled pixels refused: their approach crosses a hazard class
+    hazard_pixels: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int32))  # (K, 2) (u, v), hazards.py
+    hazard_depth: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # (K,) their depth
+
+    @property
+    def has_hazards(self) -> bool:
+        return len(self.hazard_pixels) > 0
 
     @property
     def empty(self) -> bool:
@@ -181,6 +188,8 @@ class Sampler:
             total=float(rows.sum()),
         )
         selection.crossing_hazard = int(crossing.sum())
+        selection.hazard_pixels, selection.hazard_depth = hazard_pixels(
+            labels, depth, self.table(classes).hazard, depth_range(self.config, camera), self.config.hazard_stride)
         self._describe(selection, labels, depth, classes, camera)
         return selection
 

@@ -5,10 +5,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemas import CameraInfo, DepthImage, Header, LabelImage, Odometry, RgbImage, WaypointCandidates
-from schemas.keys import CAMERA_INFO, CANDIDATES, DEPTH, LABELS, ODOM, SAMPLER_DEBUG
+from schemas import (
+    CameraInfo,
+    DepthImage,
+    HazardPoints,
+    Header,
+    LabelImage,
+    Odometry,
+    RgbImage,
+    WaypointCandidates,
+)
+from schemas.keys import CAMERA_INFO, CANDIDATES, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
 from services.sampler.config import SamplerConfig
 from services.sampler.core import Sampler, SamplerError, Selection
+from services.sampler.hazards import one_per_cell
 from services.sampler.panels import figure3
 from services.sampler.projection import pixels_to_world
 from sge.bus import Bus
@@ -102,8 +112,8 @@ class SamplerNode(Node):
             self.counters["empty_candidates"] += 1
             self.log.debug("no candidates at %.3f: %s", labels.stamp, selection.reason)
             self.bus.publish(CANDIDATES, _candidates(header, np.zeros((0, 3)), selection))
-            return
-        self.pending.append(Pending(header, selection, self.camera))
+        if not selection.empty or selection.has_hazards:
+            self.pending.append(Pending(header, selection, self.camera))
         self._publish_ready()
 
     def _publish_ready(self) -> None:
@@ -122,10 +132,15 @@ class SamplerNode(Node):
             try:
                 with self.timings.stage("project"):
                     points = pixels_to_world(s.pixels, s.depth, p.camera, pose)
+                    hazards = pixels_to_world(s.hazard_pixels, s.hazard_depth, p.camera, pose)
             except ValueError as e:  # a pose or mount whose quaternion is not a rotation
                 self._drop("dropped_bad_pose", p.header.stamp, str(e))
                 continue
-            self.bus.publish(CANDIDATES, _candidates(p.header, points, s))
+            if not s.empty:
+                self.bus.publish(CANDIDATES, _candidates(p.header, points, s))
+            if s.has_hazards:
+                cell = self.config.hazard_cell
+                self.bus.publish(HAZARDS, HazardPoints(header=p.header, points=one_per_cell(hazards, cell), cell=cell))
         while len(self.pending) > self.config.max_pending_frames:
             p = self.pending.popleft()
             self._drop_stale(p, StalePose("newer frames are waiting"))

@@ -39,7 +39,7 @@ class RoleTable:
     code: np.ndarray  # (256,) float32, base, or -1 for traversable ids (kernels.fixed_terms)
     interest_ids: tuple[int, ...]  # every object-of-interest id
     obstacles: tuple[tuple[tuple[int, ...], float], ...]  # (ids of one obstacle class, its c_b)
-    hazard: np.ndarray  # (256,) bool, ids of ``approach_hazards`` (services.sampler.approach)
+    hazard: np.ndarray  # (256,) bool, ids of ``hazards`` (services.sampler.approach, .hazards)
     unknown: tuple[str, ...]  # names in the table with no configured role
     n_classes: int
 
@@ -79,7 +79,7 @@ def role_table(classes: list[str] | tuple[str, ...], config: SamplerConfig) -> R
     obstacles = tuple((tuple(ids), obstacle_c_b[name]) for name, ids in obstacle_ids.items())
     code = np.where(traversable > 0, np.float32(-1.0), base)
     hazard = np.zeros(LABEL_IDS, bool)
-    hazard[[i for i, name in enumerate(classes) if name in config.approach_hazards]] = True
+    hazard[[i for i, name in enumerate(classes) if name in config.hazards]] = True
     return RoleTable(traversable, c_a, base, code, tuple(interest), obstacles, hazard, tuple(dict.fromkeys(unknown)),
                      len(classes))
 

@@ -5,7 +5,7 @@ import pytest
 
 from schemas import CameraInfo, ConfigUpdate, DepthImage, Header, LabelImage, Odometry, Pose
 from schemas.classes import CLASS_ID, CLASSES
-from schemas.keys import CAMERA_INFO, CANDIDATES, CONFIG, DEPTH, LABELS, ODOM, SAMPLER_DEBUG
+from schemas.keys import CAMERA_INFO, CANDIDATES, CONFIG, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
 from services.sampler.config import SamplerConfig
 from services.sampler.node import SamplerNode
 from services.sampler.projection import world_to_pixels
@@ -39,8 +39,9 @@ class Rig:
         self.hub = MemoryHub()
         self.node = SamplerNode(self.hub.bus(), SamplerConfig(**config))
         self.driver = self.hub.bus()
-        self.candidates, self.debug = [], []
+        self.candidates, self.debug, self.hazards = [], [], []
         self.driver.subscribe(CANDIDATES, self.candidates.append)
+        self.driver.subscribe(HAZARDS, self.hazards.append)
         self.driver.subscribe(SAMPLER_DEBUG, self.debug.append)
 
     def send(self, topic, msg):
@@ -76,6 +77,24 @@ def test_candidates_are_world_points_of_their_pixels_at_the_frame_stamp():
     uv, z = world_to_pixels(c.points, CAMERA, POSE)
     np.testing.assert_allclose(uv, c.pixels, atol=1e-6)
     np.testing.assert_allclose(z, 5.0, atol=1e-6)
+
+
+def test_mud_in_view_is_published_as_world_points_one_per_cell():
+    rig = Rig()
+    rig.frame(1.0)
+    assert rig.hazards == []  # no mud, no message
+    labels = halves(right="mud")
+    rig.frame(2.0, labels=labels)
+    (h,) = rig.hazards
+    assert h.header.stamp == 2.0 and h.cell == 0.25 and len(h.points) > 0
+    uv, z = world_to_pixels(h.points, CAMERA, POSE)
+    u, v = np.round(uv).astype(int).T
+    assert (labels[v, u] == CLASS_ID["mud"]).all()
+    np.testing.assert_allclose(z, 5.0, atol=1e-6)
+    cells = np.floor(h.points[:, :2] / h.cell)
+    assert len(np.unique(cells, axis=0)) == len(cells)
+    rig.frame(3.0, labels=np.full((H, W), CLASS_ID["mud"], np.uint8))  # nothing to sample, mud still reported
+    assert rig.candidates[-1].reason and [m.header.stamp for m in rig.hazards] == [2.0, 3.0]
 
 
 def test_pairs_by_stamp_in_any_order_and_waits_for_a_late_pose():

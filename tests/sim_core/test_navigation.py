@@ -1,6 +1,6 @@
 import numpy as np
 
-from schemas import NavGoal, Vector3
+from schemas import HazardPoints, NavGoal, Vector3
 from sim_bridge.sim import Simulator
 from sim_bridge.worlds import make_world
 
@@ -63,6 +63,37 @@ def test_geometric_planner_drives_into_mud_and_gets_stuck(tmp_path):
     final = run_goal(sim, 6.0, -5.0)[-1]
     assert (final.state, final.reason) == ("failed", "no progress")
     assert sim.vehicle.stuck_events == 1
+
+
+def test_hazard_cells_from_the_sampler_keep_the_planner_out_of_mud(tmp_path):
+    world = make_world("box", 0, size=20.0, mud=(-2.0, -10.0, 2.0, 6.0))  # wall to wall but a 4 m gap at +y
+    sim = Simulator(sim_config(tmp_path), world)
+    sim.vehicle.state.yaw = 0.0
+    xs, ys = np.meshgrid(np.arange(-2.0, 2.0, 0.25) + 0.125, np.arange(-10.0, 6.0, 0.25) + 0.125)
+    sim.on_hazards(HazardPoints(points=np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)]), cell=0.25))
+    final = run_goal(sim, 6.0, -5.0, limit_s=200.0)[-1]
+    assert final.state == "reached" and sim.vehicle.stuck_events == 0
+    assert max(row[2] for row in sim.metrics.trajectory) > 6.0  # round the mud's end
+
+
+def test_hazard_points_off_the_window_or_not_finite_are_ignored(tmp_path, box):
+    sim = Simulator(sim_config(tmp_path), box)
+    grid = sim.nav.grid
+    sim.on_hazards(HazardPoints(points=np.array([[np.nan, 0.0, 0.0], [1e9, 0.0, 0.0], [np.inf, -np.inf, 0.0]]), cell=0.25))
+    assert not grid.hazard.any()
+    sim.on_hazards(HazardPoints(points=np.array([[2.1, -5.1, 0.0]]), cell=0.25))
+    i, j = grid.to_index((2.1, -5.1))
+    assert grid.hazard.sum() == 1 and grid.hazard[i, j] and grid.obstacles()[i, j]
+
+
+def test_a_robot_standing_in_a_hazard_drives_out_of_it(tmp_path):
+    world = make_world("box", 0, size=20.0)
+    sim = Simulator(sim_config(tmp_path), world)
+    st = sim.vehicle.state
+    xs, ys = np.meshgrid(np.arange(-3.0, 3.0, 0.25) + st.x, np.arange(-3.0, 3.0, 0.25) + st.y)
+    sim.on_hazards(HazardPoints(points=np.column_stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)]), cell=0.25))
+    final = run_goal(sim, st.x + 6.0, st.y, limit_s=60.0)[-1]
+    assert final.state == "reached"
 
 
 def test_look_goal_turns_in_place_to_its_heading(tmp_path, box):
