@@ -57,14 +57,20 @@ def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, pr
     return jobs
 
 
+def _key(r: dict) -> tuple:
+    """One mission: world, planner label (with its ablations), seed, budget."""
+    return (r["world"], r["planner"], r["seed"], r["budget_s"])
+
+
+def _job_key(job: dict) -> tuple:
+    return (job["world"], "+".join([job["planner"], *job["ablations"]]), job["seed"], job["budget_s"])
+
+
 def merge_results(path: Path, new: list[dict]) -> list[dict]:
     """Add this invocation's runs to the ones already in ``path`` (a run is replaced by its rerun)."""
-    def key(r):
-        return (r["world"], r["planner"], r["seed"], r["budget_s"])
-
     old = json.loads(path.read_text()) if path.is_file() else []
-    merged = {key(r): r for r in old} | {key(r): r for r in new}
-    results = sorted(merged.values(), key=key)
+    merged = {_key(r): r for r in old} | {_key(r): r for r in new}
+    results = sorted(merged.values(), key=_key)
     path.write_text(json.dumps(results, indent=2))
     return results
 
@@ -72,9 +78,14 @@ def merge_results(path: Path, new: list[dict]) -> list[dict]:
 EQUAL_TIME_S = "600"  # Table I also compares the volume every planner had explored by then
 
 
-def _stat(rows: list[dict], key: str) -> str:
-    v = np.array([r[key] if key != "at" else r.get("volume_at", {}).get(EQUAL_TIME_S, np.nan) for r in rows], float)
-    return f"{v.mean():.0f} ± {v.std():.0f}" if key != "coverage" else f"{v.mean():.1f} ± {v.std():.1f}"
+def _volume_at_equal_time(r: dict) -> float:
+    return r.get("volume_at", {}).get(EQUAL_TIME_S, np.nan)
+
+
+def _stat(rows: list[dict], key, digits: int = 0) -> str:
+    """Mean ± std of a result key (or of a function of a result) over the rows."""
+    v = np.array([key(r) if callable(key) else r[key] for r in rows], float)
+    return f"{v.mean():.{digits}f} ± {v.std():.{digits}f}"
 
 
 def plot_tables(path: Path, results: list[dict]) -> None:
@@ -108,22 +119,25 @@ def tables_markdown(results: list[dict], command: str) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
         groups.setdefault((r["world"], r["planner"]), []).append(r)
+    by_budget: dict[tuple, list[dict]] = {}
+    for r in results:
+        by_budget.setdefault((r["world"], r["planner"], r["budget_s"]), []).append(r)
     lines = [f"Command: `{command}` (runs accumulate in results.json) — mean ± std over the seeds run (n), "
              "in-memory bus, oracle labels, ground-truth pose.", ""]
-    lines += ["### Table I analogue — exploration per world and planner (forest_trail: 1200 s budget)", "",
-              f"| world | planner | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) | distance (m) | time (s) "
-              "| stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for (world, planner), rows in sorted(groups.items()):
+    lines += ["### Table I analogue — exploration per world and planner", "",
+              f"| world | planner | budget (s) | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) | distance (m) "
+              "| time (s) | stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (world, planner, budget), rows in sorted(by_budget.items()):
         if "+" not in planner:
-            lines.append(f"| {world} | {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
-                         f"{_stat(rows, 'at')} | {_stat(rows, 'coverage')} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
+            lines.append(f"| {world} | {planner} | {budget:.0f} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
+                         f"{_stat(rows, _volume_at_equal_time)} | {_stat(rows, 'coverage', 1)} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
                          f"{_stat(rows, 'stuck_events')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table II analogue — ablations on campus", "",
               f"| variant | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | distance (m) | time (s) | complete |",
               "|---|---|---|---|---|---|---|"]
     for (world, planner), rows in sorted(groups.items()):
         if world == "campus" and planner.split("+")[0] == "sge" and "trail_interest" not in planner:
-            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, 'at')} | "
+            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, _volume_at_equal_time)} | "
                          f"{_stat(rows, 'distance')} | "
                          f"{_stat(rows, 'time')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table III analogue — forest_trail, 1200 s budget", "",
@@ -146,12 +160,16 @@ def main(argv: list[str]) -> int:
     p.add_argument("--planners", nargs="+", default=list(TABLE1_PLANNERS), choices=TABLE1_PLANNERS)
     p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (sge.mission.variants)")
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
+    p.add_argument("--resume", action="store_true", help="skip missions already in OUT/results.json")
     args = p.parse_args(argv)
     jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile, args.planners)
     jobs.sort(key=lambda j: j["seed"])  # every configuration once before any twice: partial sweeps stay useful
-    print(f"{len(jobs)} missions on {args.jobs} process(es)")
     args.out.mkdir(parents=True, exist_ok=True)
     results = merge_results(args.out / "results.json", [])  # what earlier invocations left, if no job runs
+    if args.resume:
+        done = {_key(r) for r in results}
+        jobs = [j for j in jobs if _job_key(j) not in done]
+    print(f"{len(jobs)} missions on {args.jobs} process(es)")
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         for job, result in zip(jobs, pool.imap(_run, jobs), strict=True):
             result["budget_s"] = job["budget_s"]

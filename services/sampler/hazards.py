@@ -10,6 +10,7 @@ CMU's added obstacles or a Nav2 keep-out layer).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def hazard_pixels(labels: np.ndarray, depth: np.ndarray, hazard: np.ndarray, z_range: tuple[float, float],
@@ -17,12 +18,24 @@ def hazard_pixels(labels: np.ndarray, depth: np.ndarray, hazard: np.ndarray, z_r
     """(N x 2 int32 (u, v), N depths) of the hazard pixels (``hazard[id]``) on a ``stride`` grid."""
     if not hazard.any():
         return np.zeros((0, 2), np.int32), np.zeros(0, np.float32)
+    return _on_grid(labels, depth, hazard, float(z_range[0]), float(z_range[1]), int(stride))
+
+
+@njit(cache=True, nogil=True)
+def _on_grid(labels, depth, hazard, z_min, z_max, stride):
+    # one compiled pass: most frames show no hazard, and numpy's masks cost 0.7 ms at 640 x 480
     first = stride // 2
-    ids, z = labels[first::stride, first::stride], depth[first::stride, first::stride]
-    with np.errstate(invalid="ignore"):  # NaN depth is outside the range
-        v, u = np.nonzero(hazard[ids] & (z >= z_range[0]) & (z <= z_range[1]))
-    pixels = np.column_stack([u * stride + first, v * stride + first]).astype(np.int32)
-    return pixels, z[v, u].astype(np.float32)
+    rows, cols = (labels.shape[0] - first + stride - 1) // stride, (labels.shape[1] - first + stride - 1) // stride
+    pixels = np.empty((rows * cols, 2), np.int32)
+    z = np.empty(rows * cols, np.float32)
+    n = 0
+    for v in range(first, labels.shape[0], stride):
+        for u in range(first, labels.shape[1], stride):
+            d = depth[v, u]
+            if hazard[labels[v, u]] and z_min <= d <= z_max:  # NaN fails both comparisons
+                pixels[n, 0], pixels[n, 1], z[n] = u, v, d
+                n += 1
+    return pixels[:n].copy(), z[:n].copy()
 
 
 def one_per_cell(points: np.ndarray, cell: float) -> np.ndarray:

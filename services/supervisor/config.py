@@ -39,8 +39,10 @@ class SupervisorConfig(ServiceSettings):
     look_around_turns: int = Field(3, ge=0)  # turns of 360 / (turns + 1) degrees; 0 = never look around
     look_around_after_s: float = Field(2.0, ge=0)  # s with no pending waypoint before each turn
     # Then drive the graph to the nearest traversed place farther than this from every place looked
-    # around from, and look around there; 0 = never revisit.
-    revisit_spacing: float = Field(6.0, ge=0)  # m
+    # around from, and look around there; 0 = never revisit. 3 m: looking sideways from a corridor shows
+    # a room through a door only within about the corridor's width along it (indoor seed 1: 6 m left
+    # rooms unseen, 90 % coverage; 3 m: 106 %).
+    revisit_spacing: float = Field(3.0, ge=0)  # m
     completion_idle_s: float = Field(20.0, ge=0)  # s with no valid waypoint and nothing to revisit, to complete
     progress_period_s: float = Field(1.0, gt=0)  # s of message time
 

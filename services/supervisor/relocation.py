@@ -73,6 +73,8 @@ class TraversedGraph:
         far = np.ones(len(self.positions), bool)
         for place in looked:
             far &= np.linalg.norm(self.positions - place, axis=1) > spacing
+        if not far.any():  # the usual case once idle near the end: no search (it runs on every message)
+            return []
         lengths, paths = nx.single_source_dijkstra(self.graph, self.nearest(robot), weight="weight")
         reachable = [n for n in lengths if far[n]]
         if not reachable:

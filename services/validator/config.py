@@ -29,6 +29,10 @@ class TraversabilitySettings(BaseModel):
     obstacle_height: float = Field(0.15, gt=0)  # m above the local ground
     max_slope_deg: float = Field(20.0, gt=0, lt=90)
     ground_radius: float = Field(1.5, gt=0)  # m, neighbourhood searched for the local ground
+    # m, searched for ground under a candidate whose own cell is unobserved: LiDAR rings leave gaps of
+    # several metres at 10-15 m, where a camera still sees tree canopies (campus seed 0: 15 goals failed
+    # "on another level" with 1.5 m)
+    gap_ground_radius: float = Field(4.0, gt=0)
     slope_baseline: float = Field(0.75, gt=0)  # m, half the span of the central difference for slopes
     robot_radius: float = Field(0.4, ge=0)  # m, footprint that must be free of obstacles and steep cells
     ground_tolerance: float = Field(0.3, gt=0)  # m, |candidate z - cell ground| allowed

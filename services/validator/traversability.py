@@ -46,6 +46,7 @@ class TraversabilityMap:
         self.s = settings
         self.n = max(3, int(round(settings.window_size / settings.cell_size)))
         self.origin: np.ndarray | None = None
+        self.robot: np.ndarray | None = None  # where the last scan was inserted from
         self._layers: Layers | None = None
         self._tan = np.tan(np.radians(settings.max_slope_deg))
         radius_cells = settings.ground_radius / settings.cell_size
@@ -89,8 +90,9 @@ class TraversabilityMap:
         x, y, z = (np.asarray(points[:, i], dtype=np.float64) for i in range(3))
         with np.errstate(invalid="ignore"):
             horizontal = np.hypot(x - robot[0], y - robot[1])
-            keep = z - robot[2] <= self.s.overhead_clearance + self.s.overhead_ratio * horizontal
+            keep = ~self._overhead(z - robot[2], horizontal)
         keep &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+        self.robot = np.asarray(robot, dtype=np.float64)
         cx = np.floor(x[keep] / self.s.cell_size).astype(np.int64) - self.origin[0]
         cy = np.floor(y[keep] / self.s.cell_size).astype(np.int64) - self.origin[1]
         inside = (cx >= 0) & (cx < self.n) & (cy >= 0) & (cy < self.n)
@@ -101,6 +103,11 @@ class TraversabilityMap:
         np.maximum.at(self._zmax_padded.reshape(-1), flat, z)
         self._layers = None
         return len(flat)
+
+    def _overhead(self, rise: np.ndarray, horizontal: np.ndarray) -> np.ndarray:
+        """Higher above the robot than terrain ahead can rise: a canopy or a ceiling (NaN: False)."""
+        with np.errstate(invalid="ignore"):
+            return rise > self.s.overhead_clearance + self.s.overhead_ratio * horizontal
 
     def layers(self) -> Layers:
         if self._layers is None:
@@ -149,10 +156,10 @@ class TraversabilityMap:
 
     def _above_nearby_ground(self, points: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
         """A candidate over an unobserved cell (between LiDAR rings) still has to be near the lowest
-        observed ground within ``ground_radius``, up to the slope limit: a camera pixel labelled as a
+        observed ground within ``gap_ground_radius``, up to the slope limit: a camera pixel labelled as a
         baseline class up in a canopy is not a place to drive to."""
-        r = int(np.ceil(self.s.ground_radius / self.s.cell_size))
-        allowed = self.s.ground_tolerance + self.s.ground_radius * self._tan
+        r = int(np.ceil(self.s.gap_ground_radius / self.s.cell_size))
+        allowed = self.s.ground_tolerance + self.s.gap_ground_radius * self._tan
         out = np.zeros(len(points), bool)
         for i, (x, y) in enumerate(zip(cx.tolist(), cy.tolist(), strict=True)):
             ground = self.zmin[max(x - r, 0) : x + r + 1, max(y - r, 0) : y + r + 1].min()
@@ -174,6 +181,9 @@ class TraversabilityMap:
         off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > self.s.ground_tolerance)
         off_ground |= inside & ~own_observed & self._above_nearby_ground(points, cx, cy)
         unobserved = ~own_observed & (self.s.unobserved == "reject")
+        if self.robot is not None:  # where the scans' overhead returns go, a candidate cannot be ground
+            rise, horizontal = points[:, 2] - self.robot[2], np.hypot(*(points[:, :2] - self.robot[:2]).T)
+            off_ground |= self._overhead(rise, horizontal)
         reasons[off_ground] = OFF_GROUND
         reasons[near_steep] = SLOPE
         reasons[near_obstacle] = OBSTACLE

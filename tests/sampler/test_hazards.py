@@ -33,3 +33,18 @@ def test_one_point_is_kept_per_cell_in_the_given_order():
     kept = one_per_cell(points, 0.25)
     np.testing.assert_array_equal(kept, points[[0, 2, 3]])
     assert one_per_cell(np.zeros((0, 3)), 0.25).shape == (0, 3)
+
+
+def test_compiled_grid_pass_equals_the_numpy_masks_on_random_frames():
+    rng = np.random.default_rng(3)
+    for h, w, stride in ((48, 64, 2), (31, 17, 3), (1, 1, 2), (5, 9, 1)):
+        labels = rng.integers(0, len(CLASSES), (h, w)).astype(np.uint8)
+        depth = rng.uniform(0.0, 25.0, (h, w)).astype(np.float32)
+        depth[rng.random((h, w)) < 0.1] = np.nan
+        pixels, z = hazard_pixels(labels, depth, MUD_TABLE, (0.2, 20.0), stride)
+        f = stride // 2
+        ids, zs = labels[f::stride, f::stride], depth[f::stride, f::stride]
+        with np.errstate(invalid="ignore"):
+            v, u = np.nonzero(MUD_TABLE[ids] & (zs >= 0.2) & (zs <= 20.0))
+        np.testing.assert_array_equal(pixels, np.column_stack([u * stride + f, v * stride + f]))
+        np.testing.assert_array_equal(z, zs[v, u])

@@ -2,13 +2,15 @@
 
 from pathlib import Path
 
-from bench.exploration import plot_tables, tables_markdown
+from bench.exploration import _job_key, _key, jobs_for, plot_tables, tables_markdown
+from sge.mission.config import MissionConfig
 from sge.mission.monitor import MissionRecord
 from sge.mission.report import volume_at
 
 
-def row(world, planner, seed, volume, at600):
-    return {"world": world, "planner": planner, "seed": seed, "explored_volume": volume, "coverage": volume / 100,
+def row(world, planner, seed, volume, at600, budget=1500.0):
+    return {"world": world, "planner": planner, "seed": seed, "budget_s": budget, "explored_volume": volume,
+            "coverage": volume / 100,
             "distance": 10.0 * seed, "time": 600.0, "stuck_events": seed, "complete": seed == 0,
             "class_share": {"trail": 0.5}, "volume_at": {"600": at600}}
 
@@ -21,10 +23,21 @@ def test_volume_at_takes_the_last_sample_at_or_before_each_time_and_keeps_the_fi
 
 def test_tables_name_every_group_with_mean_std_and_n(tmp_path: Path):
     rows = [row("campus", "sge", 0, 1000.0, 500.0), row("campus", "sge", 1, 1200.0, 700.0),
+            row("campus", "sge", 0, 2000.0, 500.0, budget=3600.0),
             row("campus", "sge+no_taboo", 0, 900.0, 400.0), row("forest_trail", "sge+trail_interest", 0, 800.0, 300.0)]
     md = tables_markdown(rows, "sge bench exploration --seeds 2")
-    assert "| campus | sge | 2 | 1100 ± 100 | 600 ± 100 | 11.0 ± 1.0 |" in md
+    assert "| campus | sge | 1500 | 2 | 1100 ± 100 | 600 ± 100 | 11.0 ± 1.0 |" in md  # one row per budget
+    assert "| campus | sge | 3600 | 1 | 2000 ± 0 |" in md
     assert "| sge+no_taboo | 1 | 900 ± 0 | 400 ± 0 |" in md
     assert "| sge+trail_interest | 1 | 800 ± 0 | 0 ± 0 | 50.0 ± 0.0 |" in md
     plot_tables(tmp_path / "tables.png", rows)
     assert (tmp_path / "tables.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_job_and_the_result_of_its_mission_share_one_key(tmp_path: Path):
+    jobs = jobs_for(["I", "II"], ["campus"], 1, 1500.0, tmp_path)
+    for job in jobs:
+        mission = MissionConfig(**job)
+        result = {"world": mission.world, "planner": mission.label, "seed": mission.seed, "budget_s": job["budget_s"]}
+        assert _job_key(job) == _key(result)
+    assert len({_job_key(j) for j in jobs}) == len(jobs) == 3 + 5  # three planners, five ablations

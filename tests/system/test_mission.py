@@ -13,7 +13,7 @@ from sge.mission.config import MissionConfig
 from sge.mission.memory import run_in_memory
 from sge.mission.report import summary
 
-WORLD, SEED, BUDGET = "box", 0, 240.0
+WORLD, SEED, BUDGET = "box", 0, 480.0  # completes in about 375 s (it looks around from places 3 m apart)
 COVERAGE_TOLERANCE = 10.0  # percentage points: Zenoh runs are not bit-identical (wall-clock timing of solves)
 
 

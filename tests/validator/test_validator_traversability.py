@@ -86,5 +86,15 @@ def test_candidate_in_a_canopy_over_an_unobserved_gap_is_off_ground():
     m = grid(points[~gap], unobserved="accept")
     canopy, on_the_ground = [6.0, 0.0, 3.5], [6.0, 0.0, 0.1]
     assert m.classify(np.array([canopy, on_the_ground])).tolist() == [OFF_GROUND, ""]
-    far_from_any_return = np.array([[6.0, 0.0, 3.5]])
+    wide = (np.abs(points[:, 0] - 12.0) < 3.0) & (np.abs(points[:, 1]) < 3.0)  # rings 6 m apart at 12 m
+    m = grid(points[~wide], unobserved="accept")
+    assert m.classify(np.array([[12.0, 0.0, 2.7], [12.0, 0.0, 0.2]])).tolist() == [OFF_GROUND, ""]
+    far_from_any_return = np.array([[6.0, 0.0, 1.5]])  # no ground known near it, and not too high
     assert grid(flat(extent=2.0), unobserved="accept").classify(far_from_any_return).tolist() == [""]
+
+
+def test_candidate_as_high_above_the_robot_as_ignored_overhead_returns_is_off_ground():
+    m = grid(flat(extent=2.0), unobserved="accept")  # nothing observed near the candidates
+    canopy_near, canopy_far, hill_far = [6.0, 0.0, 2.5], [20.0, 0.0, 3.6], [20.0, 0.0, 3.3]
+    # the limit is overhead_clearance + overhead_ratio * horizontal: 2.1 m at 6 m, 3.5 m at 20 m
+    assert m.classify(np.array([canopy_near, canopy_far, hill_far])).tolist() == [OFF_GROUND, OFF_GROUND, ""]
