@@ -59,6 +59,7 @@ class NavSettings(_Section):
     obstacle_height: float = 0.15  # m above the local ground
     ground_window: int = 3  # cells: local ground = lowest point in this neighbourhood
     overhang_clearance: float = 1.2  # m above base_link: higher returns (ceilings, canopies) are ignored
+    escape_slope_deg: float = Field(25.0, ge=0, lt=90)  # a boxed-in robot drives over cells this slope explains
     inflation_m: float = 0.6  # high cost this close to an obstacle; lethal within the vehicle radius
     goal_tolerance: float = 0.75  # m, in xy
     level_tolerance: float = 1.0  # m; at the goal's xy but further than this in z: another level

@@ -22,6 +22,7 @@ LETHAL_COST = np.inf
 NEAR_COST = 4.0  # extra cost per metre at the vehicle's radius, falling to 0 at the inflation distance
 FREED_COST = 1 + 2 * NEAR_COST  # a lethal cell a robot inside it may drive out over
 HAZARD_ESCAPE_M = 6.0  # a robot standing in a hazard may drive this far over hazard cells to leave it
+ESCAPE_REACH_CELLS = 50  # fewer reachable cells than this (about 3 m²): the robot is boxed in
 
 
 @dataclass
@@ -89,6 +90,7 @@ class HeightGrid:
         self.origin = self._cell_of(np.asarray(centre_xy, float)) - self.n // 2
         self._indptr, self._indices, self._rows, self._lengths = _neighbour_edges(self.n)
         self._costs: tuple[np.ndarray, np.ndarray] | None = None
+        self.escapes = 0  # plans made over slope cells because the robot was boxed in
 
     def _cell_of(self, xy: np.ndarray) -> np.ndarray:
         return np.floor(np.asarray(xy, float) / self.cell).astype(np.int64)
@@ -140,36 +142,58 @@ class HeightGrid:
         self._costs = None
         return True
 
-    def obstacles(self) -> np.ndarray:
-        return self.geometric_obstacles() | self.hazard
+    def obstacles(self, escape: bool = False) -> np.ndarray:
+        return self.geometric_obstacles(escape) | self.hazard
 
-    def geometric_obstacles(self) -> np.ndarray:
+    def geometric_obstacles(self, escape: bool = False) -> np.ndarray:
+        """Tall and bumped cells; with ``escape``, not the cells whose excess a drivable slope explains."""
         # the lowest return in the window around each cell (a grey erosion; beyond the edge counts as none)
         window = np.ones((self.s.ground_window, self.s.ground_window), np.uint8)
         ground = cv2.erode(self.zmin, window, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
+        limit = self.s.obstacle_height + (self._slope_rise if escape else 0.0)
         with np.errstate(invalid="ignore"):
-            tall = np.isfinite(self.zmax) & (self.zmax - ground > self.s.obstacle_height)
+            tall = np.isfinite(self.zmax) & (self.zmax - ground > limit)
         return tall | self.bumped
 
-    def costs(self) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def _slope_rise(self) -> float:
+        """What a drivable slope rises from a cell's far corner to its neighbourhood's lowest point."""
+        span = self.cell * np.sqrt(2) * (self.s.ground_window // 2 + 1)
+        return float(np.tan(np.radians(self.s.escape_slope_deg)) * span)
+
+    def costs(self, escape: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(cost per cell, clearance in m): lethal within the vehicle radius, costly up to the inflation."""
-        if self._costs is None:
-            free = (~self.obstacles()).astype(np.uint8)
+        if self._costs is None or escape:
+            free = (~self.obstacles(escape)).astype(np.uint8)
             clearance = np.minimum(cv2.distanceTransform(free, cv2.DIST_L2, 5), self.n) * self.cell
             lethal_r = self.radius + self.cell / 2
             span = max(self.s.inflation_m - lethal_r, 1e-6)
             near = np.clip((self.s.inflation_m - clearance) / span, 0, 1)
             cost = (1 + NEAR_COST * near**2).astype(np.float64)
             cost[clearance <= lethal_r] = LETHAL_COST
+            if escape:
+                return cost, clearance
             self._costs = (cost, clearance)
         return self._costs
 
     def plan(self, start_xy, goal_xy, tolerance: float) -> GridPath | None:
-        """Cheapest path from the robot to the goal (or, off the window, towards it); None: no path."""
-        cost, clearance = self.costs()
+        """Cheapest path from the robot to the goal (or, off the window, towards it); None: no path.
+
+        A robot boxed in (fewer than ``ESCAPE_REACH_CELLS`` reachable) by cells that are obstacles only
+        because the ground there slopes (a hillside seen close up, denser returns) plans again with
+        those cells free: the vehicle climbs what the height test calls an obstacle up to its slope limit."""
         start = self.to_index(start_xy)
         if not self.inside(start):
             return None
+        path, reached = self._plan(self.costs(), start, start_xy, goal_xy, tolerance)
+        if reached < ESCAPE_REACH_CELLS:
+            self.escapes += 1
+            path, _ = self._plan(self.costs(escape=True), start, start_xy, goal_xy, tolerance)
+        return path
+
+    def _plan(self, costs, start, start_xy, goal_xy, tolerance: float) -> tuple[GridPath | None, int]:
+        """The path on these costs, and how many cells the last search reached."""
+        cost, clearance = costs
         cost = self._free_start(cost, clearance, start)
         flat_cost = cost.reshape(-1)
         weights = self._lengths * (flat_cost[self._rows] + flat_cost[self._indices]) / 2
@@ -179,7 +203,7 @@ class HeightGrid:
         if not self.inside(self.to_index(goal_xy)):  # towards it: least path cost plus the rest straight
             pred, reachable, dist, gap = self._search(graph, s_flat, goal_xy, np.inf)
             k = int(np.argmin(dist * self.cell + gap))
-            return self._walk_back(pred, s_flat, int(reachable[k]), float(gap[k]))
+            return self._walk_back(pred, s_flat, int(reachable[k]), float(gap[k])), len(reachable)
         # a disc of 2.5 × the straight distance first (most goals), the whole window if that fails
         straight = np.linalg.norm(goal_xy - np.asarray(start_xy, float)) / self.cell
         for limit in (2.5 * straight + 20, np.inf):
@@ -187,8 +211,8 @@ class HeightGrid:
             near = gap <= tolerance
             if near.any():  # the reachable cell nearest the goal, unless a much shorter path ends almost as close
                 k = np.argmin(dist[near] * self.cell + 4 * gap[near])
-                return self._walk_back(pred, s_flat, int(reachable[near][k]), 0.0)
-        return None
+                return self._walk_back(pred, s_flat, int(reachable[near][k]), 0.0), len(reachable)
+        return None, len(reachable)
 
     def _search(self, graph, start: int, goal_xy: np.ndarray, limit: float):
         """Dijkstra from the start: predecessors, reachable cells, their path cost and distance to the goal."""

@@ -173,6 +173,7 @@ class Simulator:
 
     def write_results(self, folder: str | Path | None = None) -> Path:
         path = Path(folder or self.config.results_dir)
-        extra = {"seed": self.config.seed, "sim_time": self.time, "nav_results": dict(self.nav.results)}
+        extra = {"seed": self.config.seed, "sim_time": self.time, "nav_results": dict(self.nav.results),
+                 "nav_escapes": self.nav.grid.escapes}
         self.metrics.write(path, self.snapshot(), extra)
         return path

@@ -1,6 +1,8 @@
 import numpy as np
 
 from schemas import HazardPoints, NavGoal, Vector3
+from sim_bridge.config import NavSettings
+from sim_bridge.height_grid import HeightGrid
 from sim_bridge.sim import Simulator
 from sim_bridge.worlds import make_world
 
@@ -115,3 +117,23 @@ def test_look_goal_without_a_heading_fails_with_a_reason(tmp_path, box):
     sim.on_goal(NavGoal(goal_id=5, position=Vector3(x=0.0, y=0.0), kind="look"))
     statuses = [m for t, m in sim.step() if t.path == "nav/status"]
     assert (statuses[-1].state, statuses[-1].reason) == ("failed", "look goal without yaw")
+
+
+def _grid_with(heights) -> HeightGrid:
+    """A 20 m grid whose cells get returns at heights(x, y), one return every 5 cm."""
+    grid = HeightGrid(NavSettings(window_m=20.0), 0.3, (0.0, 0.0))
+    xs = np.arange(-9.9, 9.9, 0.05)
+    x, y = (a.ravel() for a in np.meshgrid(xs, xs))
+    grid.add(np.column_stack([x, y, heights(x, y)]), 0.0)
+    return grid
+
+
+def test_a_robot_boxed_in_by_a_slope_the_height_test_calls_obstacles_plans_out_over_it():
+    # ground rising at 22° all round a 1 m flat patch: every cell of the slope is "tall" to the height test
+    slope = _grid_with(lambda x, y: np.tan(np.radians(22)) * np.maximum(np.hypot(x, y) - 0.5, 0))
+    assert slope.obstacles()[slope.to_index((1.5, 0.0))[0], slope.to_index((1.5, 0.0))[1]]
+    path = slope.plan((0.0, 0.0), (6.0, 0.0), 0.75)
+    assert path is not None and np.hypot(*(path.xy[-1] - (6.0, 0.0))) <= 0.75
+    # a 1 m wall round the same patch stays an obstacle: no way out
+    walled = _grid_with(lambda x, y: np.where(np.abs(np.hypot(x, y) - 2.0) < 0.2, 1.0, 0.0))
+    assert walled.plan((0.0, 0.0), (6.0, 0.0), 0.75) is None
