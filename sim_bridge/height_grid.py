@@ -162,19 +162,22 @@ class HeightGrid:
         return float(np.tan(np.radians(self.s.escape_slope_deg)) * span)
 
     def costs(self, escape: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """(cost per cell, clearance in m): lethal within the vehicle radius, costly up to the inflation."""
-        if self._costs is None or escape:
-            free = (~self.obstacles(escape)).astype(np.uint8)
-            clearance = np.minimum(cv2.distanceTransform(free, cv2.DIST_L2, 5), self.n) * self.cell
-            lethal_r = self.radius + self.cell / 2
-            span = max(self.s.inflation_m - lethal_r, 1e-6)
-            near = np.clip((self.s.inflation_m - clearance) / span, 0, 1)
-            cost = (1 + NEAR_COST * near**2).astype(np.float64)
-            cost[clearance <= lethal_r] = LETHAL_COST
-            if escape:
-                return cost, clearance
-            self._costs = (cost, clearance)
+        """(cost per cell, clearance in m): lethal within the vehicle radius, costly up to the inflation.
+        The usual costs are cached until the map changes; the escape costs are rare and not kept."""
+        if escape:
+            return self._costs_around(self.obstacles(escape=True))
+        if self._costs is None:
+            self._costs = self._costs_around(self.obstacles())
         return self._costs
+
+    def _costs_around(self, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        clearance = np.minimum(cv2.distanceTransform((~obstacles).astype(np.uint8), cv2.DIST_L2, 5), self.n) * self.cell
+        lethal_r = self.radius + self.cell / 2
+        span = max(self.s.inflation_m - lethal_r, 1e-6)
+        near = np.clip((self.s.inflation_m - clearance) / span, 0, 1)
+        cost = (1 + NEAR_COST * near**2).astype(np.float64)
+        cost[clearance <= lethal_r] = LETHAL_COST
+        return cost, clearance
 
     def plan(self, start_xy, goal_xy, tolerance: float) -> GridPath | None:
         """Cheapest path from the robot to the goal (or, off the window, towards it); None: no path.

@@ -71,13 +71,15 @@ class Navigator:
     def add_scan(self, points_world: np.ndarray, state: VehicleState) -> None:
         self.grid.recentre((state.x, state.y))
         self.grid.add(points_world, state.z)
-        if self.goal is not None and self.goal.path is not None and self._path_blocked(self.goal.path):
-            self.goal.next_replan = 0.0
+        self._replan_if_blocked()
 
     def add_hazards(self, points_world: np.ndarray) -> None:
         """Keep-out cells from the semantic layer (mud the LiDAR sees as flat ground); replan across new ones."""
-        if self.grid.mark_hazards(np.asarray(points_world, float).reshape(-1, 3)[:, :2]) and self.goal is not None \
-                and self.goal.path is not None and self._path_blocked(self.goal.path):
+        if self.grid.mark_hazards(np.asarray(points_world, float).reshape(-1, 3)[:, :2]):
+            self._replan_if_blocked()
+
+    def _replan_if_blocked(self) -> None:
+        if self.goal is not None and self.goal.path is not None and self._path_blocked(self.goal.path):
             self.goal.next_replan = 0.0
 
     def on_blocked(self, state: VehicleState) -> None:
