@@ -1,6 +1,6 @@
 # The SGE topology in containers: one image, one compose service per process, a Zenoh router.
 # Services are Zenoh clients of the router (SGE_<SERVICE>_ZENOH__* below override deploy/config/*.yaml).
-# Commands match `sge launch` (sge/launch_config.py); tests/foundation/test_compose.py fails when they drift.
+# Commands match `sge launch` (app/launch_config.py); tests/foundation/test_compose.py fails when they drift.
 #   docker compose up                        core services + router
 #   docker compose --profile sim up          + the simulator
 #   docker compose --profile viz up          + the progress monitor (the viz profile's place holder)

@@ -27,10 +27,9 @@ import zenoh
 
 from schemas import DepthImage, Header, RgbImage, decode, encode
 from schemas.keys import Stream, Topic
-from sge.bus.session import ZenohSettings, zenoh_config
-from sge.bus.zenoh_bus import ZenohBus
+from sge.bus.session import ZenohBus, zenoh_config
 from sge.node import Node
-from sge.settings import ServiceSettings, service_config
+from sge.settings import ServiceSettings, ZenohSettings, service_config
 
 PING = {"rgb": Topic("bench/codec/ping/rgb", RgbImage, Stream.SENSOR), "depth": Topic("bench/codec/ping/depth", DepthImage, Stream.SENSOR)}
 PONG = {"rgb": Topic("bench/codec/pong/rgb", RgbImage, Stream.SENSOR), "depth": Topic("bench/codec/pong/depth", DepthImage, Stream.SENSOR)}

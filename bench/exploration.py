@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sge.mission.config import MissionConfig
+from app.mission.config import MissionConfig
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
 TABLE1_PLANNERS = ("sge", "sge_uniform", "frontier")
@@ -22,8 +22,8 @@ TABLE3 = (("sge", ("trail_interest",)), ("sge", ()), ("frontier", ()))
 
 
 def _run(job: dict) -> dict:
-    from sge.mission.memory import run_in_memory
-    from sge.mission.report import summary
+    from app.mission.memory import run_in_memory
+    from app.mission.report import summary
 
     mission = MissionConfig(**job)
     record = run_in_memory(mission)
@@ -158,7 +158,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("--tables", nargs="+", default=["I", "II", "III"])
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--planners", nargs="+", default=list(TABLE1_PLANNERS), choices=TABLE1_PLANNERS)
-    p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (sge.mission.variants)")
+    p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (app.mission.variants)")
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
     p.add_argument("--resume", action="store_true", help="skip missions already in OUT/results.json")
     args = p.parse_args(argv)

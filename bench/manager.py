@@ -152,7 +152,7 @@ def bench_explored(scenes) -> dict:
         supervisor.observe_odom(i / SCAN_HZ, robot)
         samples.time(supervisor.observe_scan, i / SCAN_HZ, points, None)
         supervisor.take()
-    return {"explored_update": samples, "explored_voxels": len(supervisor.explored)}
+    return {"explored_update": samples, "explored_voxels": len(supervisor.mission.explored)}
 
 
 def preloaded(count: int, rng: np.random.Generator) -> ExploredRegion:
@@ -168,7 +168,7 @@ def bench_persistence(scenes, args: argparse.Namespace) -> dict:
     with tempfile.TemporaryDirectory(prefix="sge-bench-") as state_dir:
         hub = MemoryHub()
         node = SupervisorNode(hub.bus(), SupervisorConfig(state_dir=state_dir))
-        node.core.explored = preloaded(args.preload_voxels, rng)
+        node.mission.explored = preloaded(args.preload_voxels, rng)
         per_message, inner = Samples(), node._persist
         node._persist = lambda now: per_message.time(inner, now)
         io = hub.bus()
@@ -185,10 +185,10 @@ def bench_persistence(scenes, args: argparse.Namespace) -> dict:
                 ahead = int(t * SCAN_HZ) // 40 * 40 + 40  # a goal 8 m ahead, the next one once it is reached
                 goal = route[ahead % len(route)]
                 send(PLAN, Plan(ids=np.array([ahead]), points=goal[None, :], source_stamps=np.array([t])))
-            if k % int(ODOM_HZ / STATUS_HZ) == 0 and node.core.active is not None:
-                send(NAV_STATUS, NavStatus(header=Header(stamp=t), goal_id=node.core.active.goal_id, state="active",
+            if k % int(ODOM_HZ / STATUS_HZ) == 0 and node.mission.active is not None:
+                send(NAV_STATUS, NavStatus(header=Header(stamp=t), goal_id=node.mission.active.goal_id, state="active",
                                            path_length=8.0, distance_remaining=4.0))
-        goals = node.core.goal_counter
+        goals = node.mission.goal_counter
         node.close()
     writes = [ms for ms in per_message.wall if ms > 0.05]
     return {"persist_per_message": per_message, "messages": len(per_message.wall), "writes": len(writes),

@@ -82,28 +82,28 @@ def receding_horizon(size: int, args: argparse.Namespace, extra: dict[str, Plann
         others = sorted(driver.order[1:])
         gone = [head, *rng.choice(others, size=int(rng.integers(0, 4)), replace=False).tolist()]
         new = sample(len(gone))
-        plans = {}
+        routes = {}  # each planner's GoalRoute
         for name, planner in planners.items():
             planner.set_robot(robot)
             planner.remove(gone)
             planner.add_waypoints(new, np.ones(len(new)), stamp=float(step + 1))
-            plans[name] = planner.solve()
+            routes[name] = planner.solve()
 
         waypoints = driver.goals.waypoints()
         _, cost = driver.cost_matrix(waypoints)
         node_of = {w.id: k + 1 for k, w in enumerate(waypoints)}
-        costs = {name: int(np.rint(plan.cost * params.cost_scale)) for name, plan in plans.items()}
+        costs = {name: int(np.rint(route.cost * params.cost_scale)) for name, route in routes.items()}
         cold = solve_path(cost, params)
         best_start = min(costs, key=costs.get)
-        reference = min(solve_path(cost, reference_settings, [node_of[i] for i in plans[best_start].ids]),
-                        solve_path(cost, reference_settings), key=lambda route: route.cost)
+        reference = min(solve_path(cost, reference_settings, [node_of[i] for i in routes[best_start].ids]),
+                        solve_path(cost, reference_settings), key=lambda solved: solved.cost)
         best = min(*costs.values(), cold.cost, reference.cost)
-        row = {"step": step, "nodes": len(waypoints), "warm": plans["ours"].warm, "best_m": best / params.cost_scale,
+        row = {"step": step, "nodes": len(waypoints), "warm": routes["ours"].warm, "best_m": best / params.cost_scale,
                "cold_gap": 100 * (cold.cost / best - 1), "cold_ms": cold.solve_ms,
                "reference_gap": 100 * (reference.cost / best - 1)}
-        for name, plan in plans.items():
-            row |= {f"{name}_gap": 100 * (costs[name] / best - 1), f"{name}_ms": plan.solve_ms,
-                    f"{name}_cpu_ms": plan.cpu_ms}
+        for name, route in routes.items():
+            row |= {f"{name}_gap": 100 * (costs[name] / best - 1), f"{name}_ms": route.solve_ms,
+                    f"{name}_cpu_ms": route.cpu_ms}
         rows.append(row)
     return {"size": size, "steps": rows, **summarise(rows)}
 

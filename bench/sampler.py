@@ -169,12 +169,12 @@ def bench_size(width: int, height: int, args: argparse.Namespace) -> dict:
             u_only.append(timed(sampler.utility_map, labels, depth, classes, camera)[0])
             uniform.append(timed(uniform_sampler.select, labels, depth, classes, camera)[0])
     # One class's sweeps and scans over the full image (the cost hardly depends on the content).
-    _, axial, diagonal = fixed_point(height, width)
+    _, axial, diagonal = fixed_point(height, width, config.distance_metric)
     dist, ids = np.empty((height + 2, width + 2), np.int32), data[0][0].ravel()[:1].copy()
     dt_ms = [timed(kernels.chamfer, dist, data[0][0], ids, axial, diagonal)[0] for _ in range(21)][1:]
 
     ref_ms, du, dp = [], 0.0, 0.0
-    reference.grid_graph(height, width)  # the graph depends on the shape only
+    reference.grid_graph(height, width, reference.STEPS[config.distance_metric])  # depends on the shape and steps
     rng = np.random.default_rng(args.seed)
     for labels, depth, classes, camera in data[: args.reference_frames]:
         ms, (U_ref, P_ref, _) = timed(reference_select, labels, depth, classes, config, camera, rng)

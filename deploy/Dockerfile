@@ -10,12 +10,13 @@ COPY schemas schemas
 COPY sge sge
 COPY services services
 COPY sim_bridge sim_bridge
+COPY app app
 RUN pip install . && useradd --system --uid 1000 --home-dir /opt/sge sge
 
-# The path mapping sge/launch_config.py defines: deploy/config -> /etc/sge, deploy/zenoh -> /etc/sge/zenoh.
+# The path mapping app/launch_config.py defines: deploy/config -> /etc/sge, deploy/zenoh -> /etc/sge/zenoh.
 COPY deploy/config /etc/sge
 COPY deploy/zenoh /etc/sge/zenoh
 
 USER sge
 EXPOSE 7447
-CMD ["python", "-m", "sge.cli", "--help"]
+CMD ["sge", "--help"]

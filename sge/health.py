@@ -12,12 +12,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import zenoh
 from pydantic_settings import SettingsConfigDict
 
 from schemas.keys import HEALTH
-from sge.bus.session import ZenohSettings, open_session
-from sge.settings import ServiceSettings, service_config
+from sge.bus.session import TransportError, open_session
+from sge.settings import ServiceSettings, ZenohSettings, service_config
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -72,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             config = service_settings(args.service, args.config)
             ok = service_alive(args.service, config, args.connect, args.timeout)
             where = HEALTH.format(robot=config.robot, service=args.service)
-    except (OSError, ValueError, zenoh.ZError) as e:
+    except (OSError, ValueError, TransportError) as e:
         print(f"{args.service}: unhealthy: {e}", file=sys.stderr)
         return 1
     print(f"{args.service}: {'alive' if ok else 'no answer'} ({where})")

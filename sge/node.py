@@ -79,6 +79,13 @@ class Node:
     def log(self) -> logging.Logger:
         return logging.getLogger(f"sge.{self.name}")
 
+    def count(self, counter: str, message: str, *args, level: int = logging.WARNING) -> None:
+        """Count a repeated event and log its 1st, 10th, 100th... occurrence, so a 30 Hz stream cannot flood."""
+        self.counters[counter] += 1
+        n = self.counters[counter]
+        if str(n).rstrip("0") == "1":
+            self.log.log(level, f"{message} [{counter} #{n}]", *args)
+
     def publish_diagnostics(self) -> None:
         msg = Diagnostics(
             header=Header(stamp=self.bus.now()),

@@ -10,14 +10,12 @@ import argparse
 import json
 import logging
 import os
-import signal
 import sys
-import threading
 from pathlib import Path
 
-import zenoh
-
-from sge.bus.session import ZenohSettings, open_session
+from sge.bus.session import TransportError, open_session
+from sge.runtime import StopRequest
+from sge.settings import ZenohSettings
 
 log = logging.getLogger("sge.router")
 
@@ -48,12 +46,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         settings = ZenohSettings(mode="router", config_file=args.config, listen=listen_endpoints(args))
         session = open_session(settings)
-    except (ValueError, zenoh.ZError) as e:
+    except (ValueError, TransportError) as e:
         print(f"sge-router: cannot start: {e}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda signum, _frame: stop.set())
+    stop = StopRequest("router")
     log.info("router %s listening on %s", session.info.zid(), settings.listen or "the file's endpoints")
     try:
         stop.wait(args.max_seconds)

@@ -7,6 +7,7 @@ import json
 import logging
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -16,6 +17,22 @@ from sge.node import Node
 from sge.settings import ServiceSettings
 
 log = logging.getLogger("sge.runtime")
+
+
+class StopRequest(threading.Event):
+    """Set by SIGTERM or SIGINT: the one stop flag of every long-running entry point."""
+
+    def __init__(self, owner: str):
+        super().__init__()
+        self.owner = owner
+        self.signal_name = ""
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum, _frame) -> None:
+        self.signal_name = signal.Signals(signum).name
+        log.info("%s: %s received, stopping", self.owner, self.signal_name)
+        self.set()
 
 
 class _JsonFormatter(logging.Formatter):
@@ -65,17 +82,9 @@ def main(
         return 0
     setup_logging(config.log_level, args.log_format)
 
-    from sge.bus.zenoh_bus import ZenohBus
+    from sge.bus.session import ZenohBus  # here, so that importing the runtime loads no transport
 
-    stop = {"requested": False}
-
-    def request_stop(signum, _frame) -> None:
-        log.info("%s: %s received, stopping", service, signal.Signals(signum).name)
-        stop["requested"] = True
-
-    signal.signal(signal.SIGTERM, request_stop)
-    signal.signal(signal.SIGINT, request_stop)
-
+    stop = StopRequest(service)
     bus = ZenohBus(config.robot, config.zenoh)
     try:
         node = node_cls(bus, config)
@@ -85,7 +94,7 @@ def main(
         started = time.monotonic()
 
         def should_stop() -> bool:
-            return stop["requested"] or (args.max_messages is not None and _received(bus) >= args.max_messages)
+            return stop.is_set() or (args.max_messages is not None and _received(bus) >= args.max_messages)
 
         bus.spin(should_stop, args.max_seconds)
         node.publish_diagnostics()

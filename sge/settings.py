@@ -1,14 +1,38 @@
-"""Configuration every service shares: typed defaults, an optional YAML file, ``SGE_<SERVICE>_...`` overrides."""
+"""Configuration every service shares: typed defaults, an optional YAML file, ``SGE_<SERVICE>_...`` overrides.
+
+No transport here: a service's config (and so its core) imports without Zenoh.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Self
+from typing import Any, Literal, Self
 
 import yaml
+from pydantic import BaseModel, Field
 from pydantic_settings import BaseSettings, PydanticBaseSettingsSource, SettingsConfigDict
 
-from sge.bus.session import ZenohSettings
+
+class TlsSettings(BaseModel):
+    root_ca_certificate: Path | None = None
+    certificate: Path | None = None  # this end's certificate (listen and connect)
+    private_key: Path | None = None
+    enable_mtls: bool = False
+
+
+class ZenohSettings(BaseModel):
+    """How a service joins the bus (``sge.bus.session`` applies it). Defaults: a peer on loopback with
+    multicast scouting off."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    connect: list[str] = Field(default_factory=list)
+    listen: list[str] = Field(default_factory=list)
+    multicast_scouting: bool = False
+    config_file: Path | None = None  # a zenoh JSON5 file applied first; the fields above override it
+    tls: TlsSettings = TlsSettings()
+    shared_memory: bool = True
+    shm_threshold_bytes: int = 64 * 1024  # messages at least this large are encoded straight into SHM
+    shm_pool_bytes: int = 32 * 1024 * 1024  # this process's SHM pool, created on the first large message
 
 
 class ServiceSettings(BaseSettings):

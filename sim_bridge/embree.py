@@ -1,7 +1,7 @@
 """Embree 4 called from numba: a compiled loop casts a batch of rays in packets of eight.
 
-embreex's ``run`` pays ~80 ns of Python-level buffer handling per ray on top of Embree's ~140 ns, and
-only casts from numpy arrays; here kernels (the camera's fill-in, for one) cast the rays they pick
+embreex's ``run`` adds Python-level buffer handling to every ray and only casts from numpy arrays;
+here kernels (the camera's fill-in, for one) cast the rays they pick
 without a round trip through numpy. The library is the one embreex ships, so both use one Embree build.
 """
 

@@ -79,7 +79,7 @@ def _insert(points, z_limit, origin, cell, zmin, zmax):
 
 class HeightGrid:
     def __init__(self, settings: NavSettings, radius: float, centre_xy):
-        self.s = settings
+        self.settings = settings
         self.radius = radius
         self.cell = settings.cell_m
         self.n = int(round(settings.window_m / self.cell))
@@ -121,7 +121,7 @@ class HeightGrid:
     def add(self, points_world: np.ndarray, base_z: float) -> None:
         """Insert returns below the overhang clearance (ceilings and canopies do not block a ground robot)."""
         p = np.ascontiguousarray(points_world, dtype=np.float64).reshape(-1, 3)
-        _insert(p, base_z + self.s.overhang_clearance, self.origin, self.cell, self.zmin, self.zmax)
+        _insert(p, base_z + self.settings.overhang_clearance, self.origin, self.cell, self.zmin, self.zmax)
         self._costs = None
 
     def bump(self, xy) -> None:
@@ -148,9 +148,9 @@ class HeightGrid:
     def geometric_obstacles(self, escape: bool = False) -> np.ndarray:
         """Tall and bumped cells; with ``escape``, not the cells whose excess a drivable slope explains."""
         # the lowest return in the window around each cell (a grey erosion; beyond the edge counts as none)
-        window = np.ones((self.s.ground_window, self.s.ground_window), np.uint8)
+        window = np.ones((self.settings.ground_window, self.settings.ground_window), np.uint8)
         ground = cv2.erode(self.zmin, window, borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
-        limit = self.s.obstacle_height + (self._slope_rise if escape else 0.0)
+        limit = self.settings.obstacle_height + (self._slope_rise if escape else 0.0)
         with np.errstate(invalid="ignore"):
             tall = np.isfinite(self.zmax) & (self.zmax - ground > limit)
         return tall | self.bumped
@@ -158,8 +158,8 @@ class HeightGrid:
     @property
     def _slope_rise(self) -> float:
         """What a drivable slope rises from a cell's far corner to its neighbourhood's lowest point."""
-        span = self.cell * np.sqrt(2) * (self.s.ground_window // 2 + 1)
-        return float(np.tan(np.radians(self.s.escape_slope_deg)) * span)
+        span = self.cell * np.sqrt(2) * (self.settings.ground_window // 2 + 1)
+        return float(np.tan(np.radians(self.settings.escape_slope_deg)) * span)
 
     def costs(self, escape: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(cost per cell, clearance in m): lethal within the vehicle radius, costly up to the inflation.
@@ -173,8 +173,8 @@ class HeightGrid:
     def _costs_around(self, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         clearance = np.minimum(cv2.distanceTransform((~obstacles).astype(np.uint8), cv2.DIST_L2, 5), self.n) * self.cell
         lethal_r = self.radius + self.cell / 2
-        span = max(self.s.inflation_m - lethal_r, 1e-6)
-        near = np.clip((self.s.inflation_m - clearance) / span, 0, 1)
+        span = max(self.settings.inflation_m - lethal_r, 1e-6)
+        near = np.clip((self.settings.inflation_m - clearance) / span, 0, 1)
         cost = (1 + NEAR_COST * near**2).astype(np.float64)
         cost[clearance <= lethal_r] = LETHAL_COST
         return cost, clearance

@@ -35,17 +35,21 @@ def _wrap(angle: float) -> float:
 
 class Navigator:
     def __init__(self, settings: NavSettings, vehicle: VehicleSettings, start_xy, status_period_s: float = 1.0):
-        self.s = settings
+        self.settings = settings
         self.vehicle = vehicle
         self.grid = HeightGrid(settings, vehicle.radius, start_xy)
         self.status_period = status_period_s
         self.goal: ActiveGoal | None = None
-        self.outbox: list[NavStatus] = []
+        self._statuses: list[NavStatus] = []  # reported since the last take()
         self.results: dict[str, int] = {}
+
+    def take(self) -> list[NavStatus]:
+        out, self._statuses = self._statuses, []
+        return out
 
     def _report(self, now: float, goal: NavGoal, state: str, reason: str = "", path=None, remaining=0.0) -> None:
         length = path.length + path.target_gap if path is not None else 0.0
-        self.outbox.append(
+        self._statuses.append(
             NavStatus(header=Header(stamp=now), goal_id=goal.goal_id, state=state, reason=reason,
                       path_length=length, distance_remaining=float(remaining))
         )
@@ -106,7 +110,7 @@ class Navigator:
         return float(np.hypot(xy[k, 0] - state.x, xy[k, 1] - state.y) + along + g.path.target_gap)
 
     def command(self, state: VehicleState, now: float) -> tuple[float, float]:
-        """(speed, yaw rate) towards the active goal; status changes go to ``outbox``."""
+        """(speed, yaw rate) towards the active goal; status changes wait for ``take()``."""
         g = self.goal
         if g is None:
             return 0.0, 0.0
@@ -114,15 +118,15 @@ class Navigator:
             return self._look(g, state, now)
         goal = g.msg.position
         d = float(np.hypot(goal.x - state.x, goal.y - state.y))
-        if d <= self.s.goal_tolerance:
-            if abs(goal.z - state.z) <= self.s.level_tolerance:
+        if d <= self.settings.goal_tolerance:
+            if abs(goal.z - state.z) <= self.settings.level_tolerance:
                 self._finish(now, "reached")
             else:
                 self._finish(now, "failed", "goal on another level")
             return 0.0, 0.0
         if now >= g.next_replan:
-            g.path = self.grid.plan((state.x, state.y), (goal.x, goal.y), self.s.goal_tolerance)
-            g.next_replan = now + self.s.replan_period_s
+            g.path = self.grid.plan((state.x, state.y), (goal.x, goal.y), self.settings.goal_tolerance)
+            g.next_replan = now + self.settings.replan_period_s
             if g.path is None:
                 self._finish(now, "failed", "no path")
                 return 0.0, 0.0
@@ -130,7 +134,7 @@ class Navigator:
         if d < g.best_distance - PROGRESS_STEP or remaining < g.best_remaining - PROGRESS_STEP:
             g.best_distance, g.best_remaining = min(g.best_distance, d), min(g.best_remaining, remaining)
             g.last_progress = now
-        if now - g.last_progress > self.s.progress_timeout_s:
+        if now - g.last_progress > self.settings.progress_timeout_s:
             self._finish(now, "failed", "no progress")
             return 0.0, 0.0
         if now >= g.next_report:
@@ -155,7 +159,7 @@ class Navigator:
         if abs(alpha) <= LOOK_TOLERANCE:
             self._finish(now, "reached")
             return 0.0, 0.0
-        if now - g.started > self.s.progress_timeout_s:
+        if now - g.started > self.settings.progress_timeout_s:
             self._finish(now, "failed", "no progress")
             return 0.0, 0.0
         w_max = np.deg2rad(self.vehicle.max_yaw_rate_deg)
@@ -165,7 +169,7 @@ class Navigator:
         """Pure pursuit on the lookahead point; turn in place when it lies well off the heading."""
         xy = path.xy
         k = int(np.argmin(np.linalg.norm(xy - (state.x, state.y), axis=1)))
-        ahead = np.nonzero(np.linalg.norm(xy[k:] - (state.x, state.y), axis=1) >= self.s.lookahead_m)[0]
+        ahead = np.nonzero(np.linalg.norm(xy[k:] - (state.x, state.y), axis=1) >= self.settings.lookahead_m)[0]
         t = k + ahead[0] if len(ahead) else len(xy) - 1  # the last cell is within tolerance of the goal
         while t > k + 1 and not self._in_the_clear((state.x, state.y), xy[t]):
             t -= 1  # a lookahead point past a corner (a door jamb) would cut it: follow the path closer
@@ -177,7 +181,7 @@ class Navigator:
             return 0.0, float(np.sign(alpha) * w_max)
         look = max(np.hypot(dx, dy), 1e-3)
         curvature = 2 * np.sin(alpha) / look
-        stop_distance = max(goal_distance - 0.5 * self.s.goal_tolerance, 0.0)
+        stop_distance = max(goal_distance - 0.5 * self.settings.goal_tolerance, 0.0)
         v = min(self.vehicle.max_speed, np.sqrt(2 * self.vehicle.max_accel * 0.5 * stop_distance) + 0.2)
         v *= max(np.cos(alpha), 0.3)
         if abs(curvature) * v > w_max:

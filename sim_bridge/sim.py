@@ -143,8 +143,7 @@ class Simulator:
         return out
 
     def _drain_status(self) -> Outgoing:
-        out = [(NAV_STATUS, s) for s in self.nav.outbox]
-        self.nav.outbox.clear()
+        out = [(NAV_STATUS, s) for s in self.nav.take()]
         return out
 
     def _scan(self) -> PointCloud:

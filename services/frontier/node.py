@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
 from schemas import Header, MissionProgress, NavGoal, NavStatus, Odometry, PointCloud, Vector3
@@ -45,7 +47,7 @@ class FrontierNode(Node):
 
     def on_scan(self, scan: PointCloud) -> None:
         if self.robot is None or scan.sensor_pose is None:
-            self.counters["dropped_no_pose"] += 1
+            self.count("dropped.no_pose", "dropped scan at %.3f: no robot or sensor pose yet", scan.stamp, level=logging.DEBUG)
             return
         sensor = scan.sensor_pose.position.array()
         if self.costmap is None:

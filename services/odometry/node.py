@@ -26,8 +26,7 @@ class OdometryNode(Node):
         try:
             pose = self.poses.at(scan.stamp, self.config.max_pose_age_s)
         except StalePose as e:
-            self.counters["dropped_stale_pose"] += 1
-            self.log.warning("dropped scan at %.3f: %s", scan.stamp, e)
+            self.count("dropped.stale_pose", "dropped scan at %.3f: %s", scan.stamp, e)
             return
         with self.timings.stage("register"):
             registered = register(scan, pose)

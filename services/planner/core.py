@@ -6,14 +6,14 @@ Each update returns what changed; the node decides when to re-solve and publishe
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from pydantic import Field
 
+from schemas.regions import ExploredVoxels, TabooRegions
 from services.planner.goal_list import AddResult, DropPolicy, GoalList, Waypoint
-from services.planner.regions import ExploredRegion, TabooRegions
 from services.planner.tsp import SolverSettings, cheapest_insertion, solve_receding
 
 ReturnTo = Literal["none", "origin", "mission_start"]
@@ -33,7 +33,9 @@ class PlannerParams(SolverSettings):
 
 
 @dataclass
-class Plan:
+class GoalRoute:
+    """The goal list in visiting order from the robot (waypoint ids; tsp.Route is the solver's node order)."""
+
     ids: list[int]
     points: np.ndarray
     stamps: np.ndarray
@@ -44,20 +46,11 @@ class Plan:
     fallback: bool = False
 
 
-@dataclass
-class Removal:
-    explored: list[int] = field(default_factory=list)
-    taboo: list[int] = field(default_factory=list)
-
-    def __bool__(self) -> bool:
-        return bool(self.explored or self.taboo)
-
-
 class Planner:
     def __init__(self, params: PlannerParams):
         self.params = params
         self.goals = GoalList(params.max_nodes, params.merge_radius, params.drop_policy)
-        self.explored = ExploredRegion()
+        self.explored = ExploredVoxels()
         self.taboo = TabooRegions()
         self.robot: np.ndarray | None = None
         self.home: np.ndarray | None = None  # the first robot position: the mission start
@@ -101,8 +94,9 @@ class Planner:
         inside = self.explored.contains(self.goals.points())
         return self.remove([w.id for w, hit in zip(self.goals.waypoints(), inside, strict=True) if hit])
 
-    def update_taboo(self, centres, half_sizes, expires) -> list[int]:
-        self.taboo.replace(centres, half_sizes, expires)
+    def update_taboo(self, taboo: TabooRegions) -> list[int]:
+        """Adopt the supervisor's new list (built, and so checked, by the caller before the clock moves)."""
+        self.taboo = taboo
         inside = self.taboo.contains(self.goals.points(), self.now)
         return self.remove([w.id for w, hit in zip(self.goals.waypoints(), inside, strict=True) if hit])
 
@@ -112,23 +106,23 @@ class Planner:
         metres[:, 0] = self._return_costs(waypoints)
         return metres, np.rint(metres * self.params.cost_scale).astype(np.int64)
 
-    def insertion_plan(self) -> Plan:
-        """The warm start as a plan, without a search: the last order, new waypoints inserted where
+    def insertion_route(self) -> GoalRoute:
+        """The warm start as a route, without a search: the last order, new waypoints inserted where
         they lengthen it least. Valid at once; :meth:`solve` then searches from it."""
         if self.robot is None:
             raise RuntimeError("no robot position yet")
         start = time.perf_counter()
         waypoints, metres, cost, initial = self._warm_start()
         nodes = initial if initial is not None else cheapest_insertion(cost, [], range(1, len(waypoints) + 1))
-        return self._plan(waypoints, metres, np.array(nodes, dtype=np.int64), (time.perf_counter() - start) * 1e3)
+        return self._route(waypoints, metres, np.array(nodes, dtype=np.int64), (time.perf_counter() - start) * 1e3)
 
-    def solve(self) -> Plan:
+    def solve(self) -> GoalRoute:
         """Re-solve from the robot, warm-started from the last order (receding horizon)."""
         if self.robot is None:
             raise RuntimeError("no robot position yet")
         waypoints, metres, cost, initial = self._warm_start()
         route = solve_receding(cost, self.params, initial)
-        return self._plan(waypoints, metres, route.order, route.solve_ms, route.warm, route.cpu_ms, route.fallback)
+        return self._route(waypoints, metres, route.order, route.solve_ms, route.warm, route.cpu_ms, route.fallback)
 
     def _warm_start(self) -> tuple[list[Waypoint], np.ndarray, np.ndarray, list[int] | None]:
         waypoints = self.goals.waypoints()
@@ -138,13 +132,13 @@ class Planner:
         new = sorted(set(node_of.values()) - set(kept))
         return waypoints, metres, cost, cheapest_insertion(cost, kept, new) if kept else None
 
-    def _plan(self, waypoints: list[Waypoint], metres: np.ndarray, nodes: np.ndarray, solve_ms: float,
-              warm: bool = False, cpu_ms: float = 0.0, fallback: bool = False) -> Plan:
+    def _route(self, waypoints: list[Waypoint], metres: np.ndarray, nodes: np.ndarray, solve_ms: float,
+               warm: bool = False, cpu_ms: float = 0.0, fallback: bool = False) -> GoalRoute:
         """Adopt ``nodes`` (solver numbering) as the current order and describe it."""
         chosen = [waypoints[k - 1] for k in nodes]
         self.order = [w.id for w in chosen]
         path = np.concatenate(([0], nodes, [0])).astype(np.int64)
-        return Plan(
+        return GoalRoute(
             ids=self.order,
             points=np.array([w.point for w in chosen]).reshape(-1, 3),
             stamps=np.array([w.stamp for w in chosen], dtype=float),

@@ -2,15 +2,18 @@
 
 Two plans per new batch: when a batch of validated waypoints changes the goal list, the planner
 publishes at once the warm start (the previous order with the new waypoints put in by cheapest
-insertion: no search, about a millisecond), then runs the time-limited search from it and publishes
-the improved plan when it differs and is not more costly. Both are valid receding-horizon plans (every
-goal, from the robot's position), so a new waypoint reaches navigation without waiting for the search.
-Other triggers publish the searched plan only.
+insertion: no search), then runs the time-limited search from it and publishes the improved plan
+when it differs and is not more costly. Both are valid receding-horizon plans (every goal, from the
+robot's position), so a new waypoint reaches navigation without waiting for the search. Other
+triggers publish the searched plan only.
 
 When it re-solves: on every batch that changed the goal list, on every removal (explored, taboo,
 visited, failed, bound lowered), and on odometry only once the robot has moved
 ``resolve_distance`` since the last solve (never on every odometry message). Every change is
 written to the state file before the plan goes out, so a restarted planner continues the mission.
+
+Counters are ``<what>.<reason>``: ``rejected.*`` new waypoints refused, ``removed.*`` goals taken off
+the list, ``dropped.*`` messages refused whole.
 """
 
 from __future__ import annotations
@@ -19,9 +22,10 @@ import numpy as np
 
 from schemas import ExploredUpdate, Header, Odometry, Plan, TabooList, ValidatedWaypoints, WaypointEvent
 from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
+from schemas.regions import TabooRegions
 from services.planner import polish
 from services.planner.config import PlannerConfig
-from services.planner.core import Planner
+from services.planner.core import GoalRoute, Planner
 from services.planner.state import load_state, save_state
 from sge.bus import Bus
 from sge.node import Node
@@ -47,17 +51,17 @@ class PlannerNode(Node):
 
     def on_waypoints(self, msg: ValidatedWaypoints) -> None:
         if len(msg.points) != len(msg.utility):
-            self.counters["dropped_bad_batch"] += 1
-            self.log.warning("dropped batch at %.3f: %d points, %d utilities", msg.stamp, len(msg.points), len(msg.utility))
+            self.count("dropped.malformed_batch", "dropped batch at %.3f: %d points, %d utilities",
+                       msg.stamp, len(msg.points), len(msg.utility))
             return
         self.planner.tick(msg.stamp)
         with self.timings.stage("add"):
             result, rejected = self.planner.add_waypoints(msg.points, msg.utility, msg.stamp)
         self.counters["added"] += len(result.added)
         self.counters["merged"] += result.merged
-        self.counters["dropped_full"] += len(result.dropped)
+        self.counters["removed.full"] += len(result.dropped)
         for reason, count in rejected.items():
-            self.counters[f"rejected_{reason}"] += count
+            self.counters[f"rejected.{reason}"] += count
         if result.added or result.dropped:
             self._changed_by_batch()
 
@@ -72,31 +76,32 @@ class PlannerNode(Node):
     def on_explored(self, msg: ExploredUpdate) -> None:
         self.planner.tick(msg.stamp)
         removed = self.planner.update_explored(msg.voxel_size, msg.voxels, msg.full)
-        self.counters["removed_explored"] += len(removed)
+        self.counters["removed.explored"] += len(removed)
         self._changed(replan=bool(removed))
 
     def on_taboo(self, msg: TabooList) -> None:
-        if not len(msg.centres) == len(msg.half_sizes) == len(msg.expires):
-            self.counters["dropped_bad_taboo"] += 1
-            self.log.warning("dropped taboo list at %.3f: inconsistent lengths", msg.stamp)
+        try:
+            taboo = TabooRegions(msg.centres, msg.half_sizes, msg.expires)
+        except ValueError as e:
+            self.count("dropped.malformed_taboo", "dropped taboo list at %.3f: %s", msg.stamp, e)
             return
         self.planner.tick(msg.stamp)
-        removed = self.planner.update_taboo(msg.centres, msg.half_sizes, msg.expires)
-        self.counters["removed_taboo"] += len(removed)
+        removed = self.planner.update_taboo(taboo)
+        self.counters["removed.taboo"] += len(removed)
         self._changed(replan=bool(removed))
 
     def on_event(self, msg: WaypointEvent) -> None:
         self.planner.tick(msg.stamp)
         removed = self.planner.remove([msg.waypoint_id])
         if not removed:
-            self.counters["event_unknown_id"] += 1
+            self.counters["dropped.unknown_waypoint"] += 1
             return
-        self.counters[f"removed_{msg.outcome}"] += 1
+        self.counters[f"removed.{msg.outcome}"] += 1
         self._changed()
 
     def reconfigure(self, config: PlannerConfig) -> None:
         dropped = self.planner.set_params(config)
-        self.counters["dropped_full"] += len(dropped)
+        self.counters["removed.full"] += len(dropped)
         if dropped:
             self._changed()
 
@@ -114,7 +119,7 @@ class PlannerNode(Node):
             return
         first_solve = not self.planner.order
         with self.timings.stage("insert"):
-            quick = self.planner.insertion_plan()
+            quick = self.planner.insertion_route()
         first = self._message(quick)
         self._save()
         self._publish(first)
@@ -142,15 +147,14 @@ class PlannerNode(Node):
             with self.timings.stage("solve"):
                 result = self.planner.solve()
         except RuntimeError as e:
-            self.counters["solve_failed"] += 1
-            self.log.warning("no plan: %s", e)
+            self.count("solve_failed", "no plan: %s", e)
             return None
         self.solved_at = self.planner.robot.copy()
         self.counters["warm_starts" if result.warm else "cold_starts"] += 1
         self.counters["solve_fallback"] += int(result.fallback)
         return self._message(result)
 
-    def _message(self, result) -> Plan:
+    def _message(self, result: GoalRoute) -> Plan:
         self.seq += 1
         return Plan(
             header=Header(stamp=self.planner.now, frame_id="world", seq=self.seq),
@@ -176,8 +180,7 @@ class PlannerNode(Node):
             with self.timings.stage("save"):
                 save_state(self.planner, path, extra)
         except OSError as e:
-            self.counters["state_save_failed"] += 1
-            self.log.warning("could not save state to %s: %s", path, e)
+            self.count("state_save_failed", "could not save state to %s: %s", path, e)
 
     def _restore(self) -> None:
         """Continue the saved mission: same goal list, ids, regions and order; republish the last plan."""
@@ -187,8 +190,7 @@ class PlannerNode(Node):
         try:
             extra = load_state(self.planner, path)
         except ValueError as e:
-            self.counters["state_load_failed"] += 1
-            self.log.warning("starting empty: %s", e)
+            self.count("state_load_failed", "starting empty: %s", e)
             return
         self.counters["state_restored"] += 1
         self.seq = int(extra.get("seq", 0))

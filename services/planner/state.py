@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from schemas.regions import ExploredVoxels, TabooRegions
 from services.planner.core import Planner
 from services.planner.goal_list import Waypoint
-from services.planner.regions import ExploredRegion, TabooRegions
 
 VERSION = 1
 
@@ -60,11 +60,15 @@ def load_state(planner: Planner, path: Path) -> dict:
         raise ValueError(f"{path}: unreadable planner state: {e}") from e
     if meta.get("version") != VERSION:
         raise ValueError(f"{path}: state version {meta.get('version')}, expected {VERSION}")
+    try:  # the regions first: a bad file fails before the planner is touched
+        explored = ExploredVoxels(meta["voxel_size"], arrays["explored"])
+        taboo = TabooRegions(arrays["taboo_centres"], arrays["taboo_half_sizes"], arrays["taboo_expires"])
+    except (KeyError, ValueError) as e:
+        raise ValueError(f"{path}: bad regions in planner state: {e}") from e
     for i, point, stamp, u in zip(arrays["ids"], arrays["points"], arrays["stamps"], arrays["utility"], strict=True):
         planner.goals.restore(Waypoint(int(i), point.copy(), float(stamp), float(u)))
     planner.goals.next_id = max(planner.goals.next_id, int(meta["next_id"]))
-    planner.explored = ExploredRegion(meta["voxel_size"], arrays["explored"])
-    planner.taboo = TabooRegions(arrays["taboo_centres"], arrays["taboo_half_sizes"], arrays["taboo_expires"])
+    planner.explored, planner.taboo = explored, taboo
     planner.now = float(meta["now"])
     planner.home = None if meta["home"] is None else np.array(meta["home"])
     if meta["robot"] is not None:

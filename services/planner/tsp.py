@@ -35,7 +35,7 @@ _MULTI_ROUTE_OPERATORS = (
 )
 _BOOL_TRUE, _BOOL_FALSE = 3, 2  # operations_research.OptionalBoolean
 _READ_OUT_MS = 2.0  # kept from the search budget for reading the route back
-_POLISH_STOP_MS = 2.5  # the polish stops this early: one kick may still be running (~1-2 ms at 100 nodes)
+_POLISH_STOP_MS = 2.5  # the polish stops this early: one kick may still be running at the deadline
 
 
 class SolverSettings(BaseModel):
@@ -47,7 +47,7 @@ class SolverSettings(BaseModel):
     solution_limit: int | None = Field(None, ge=1)
     # "wall": the time limit is wall-clock time (real time on the robot). "cpu": it is this thread's
     # CPU time, as if the solver had a core to itself (benchmarks on a shared machine); checked by
-    # a callback that costs 10-20 % of the search, with a wall-clock cap of 20 x the limit.
+    # a search callback (which itself costs search time), with a wall-clock cap of 20 x the limit.
     budget_clock: Literal["wall", "cpu"] = "wall"
     first_solution: FirstSolution = "CHRISTOFIDES"  # the best cold start measured (bench/planner.py)
     metaheuristic: Metaheuristic = "GUIDED_LOCAL_SEARCH"
@@ -57,8 +57,8 @@ class SolverSettings(BaseModel):
     trim_operators: bool = True  # switch off the multi-vehicle operators listed above
     # With a warm start: the share of the budget for the search from the previous order; the rest
     # goes to a cold solve and the cheaper route wins. A warm-started GLS can stay in the basin of
-    # an order that the changes made poor; a fresh start gets it out. Measured at 100 nodes: at
-    # 50 ms the warm start alone did best on average, at 100 ms a cold solve often beat it.
+    # an order that the changes made poor; a fresh start gets it out. Which share is best depends
+    # on the time limit (the longer it is, the more often the cold solve wins): see bench/planner.py.
     warm_share: float = Field(1.0, gt=0, le=1)
     # The compiled polish (polish.py) on the search's result: this share of the time limit is kept
     # from the search for it (0: no polish); in solution_limit mode it runs polish_kicks kicks instead.

@@ -5,6 +5,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from sge.settings import ServiceSettings, service_config
 
 RoleName = Literal["traversable", "baseline", "obstacle", "interest", "ignore"]
+DistanceMetric = Literal["opencv_l2", "quasi_euclidean"]  # the step costs: services/sampler/utility.py STEPS
 
 
 class ClassRole(BaseModel):
@@ -55,6 +56,10 @@ class SamplerConfig(ServiceSettings):
     c_d: float = Field(default=8.0, allow_inf_nan=False)  # 1/m
     m: int = Field(default=8, ge=1, le=1000)  # pixels sampled per frame
     baseline_value: float = Field(default=0.5, ge=0, allow_inf_nan=False)
+    # D of eq. (1), a 3x3 chamfer distance. opencv_l2 (the default): OpenCV's DIST_L2 mask 3, steps 0.955
+    # and 1.3693, closer to the Euclidean distance (errors of both in the README). quasi_euclidean: steps
+    # 1 and sqrt(2), MATLAB's bwdist 'quasi-euclidean'.
+    distance_metric: DistanceMetric = "opencv_l2"
     roles: dict[str, ClassRole] = Field(default_factory=simulator_roles)  # merged over simulator_roles()
     unknown_class_role: ClassRole = ClassRole(role="ignore")  # names with no entry in ``roles``
 

@@ -6,7 +6,7 @@ numpy/OpenCV (numba for the draws) on arrays and schema objects; no bus. Project
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -22,16 +22,16 @@ MAX_DRAWS_PER_SAMPLE = 64  # rejection draws per wanted pixel before the exact f
 
 
 class SamplerError(Exception):
-    """A frame that cannot be sampled at all (the node drops it and counts the subclass)."""
+    """A frame that cannot be sampled at all (the node drops it and counts ``dropped.<reason>``)."""
 
-    counter = "dropped_bad_frame"
+    reason = "bad_frame"
 
 
 class FrameMismatch(SamplerError):
-    counter = "dropped_size_mismatch"
+    reason = "size_mismatch"
 
 
-@dataclass
+@dataclass(frozen=True)
 class Selection:
     """The sampled pixels of one frame, and the maps they were drawn from."""
 
@@ -40,12 +40,12 @@ class Selection:
     depth: np.ndarray  # (m,) float32, z at the pixels (m)
     U: np.ndarray  # (H, W) float32
     total: float  # sum of U
-    reason: str = ""  # why nothing was sampled
-    unknown_present: tuple[str, ...] = ()  # class names in view that had no role
-    ids_beyond_table: bool = False  # label ids >= len(classes) in view
-    crossing_hazard: int = 0  # sampled pixels refused: their approach crosses a hazard class
-    hazard_pixels: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int32))  # (K, 2) (u, v), hazards.py
-    hazard_depth: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))  # (K,) their depth
+    reason: str  # why nothing was sampled ("" when something was)
+    unknown_present: tuple[str, ...]  # class names in view that had no role
+    ids_beyond_table: bool  # label ids >= len(classes) in view
+    crossing_hazard: int  # sampled pixels refused: their approach crosses a hazard class
+    hazard_pixels: np.ndarray  # (K, 2) int32 (u, v) of hazard pixels, hazards.py
+    hazard_depth: np.ndarray  # (K,) float32, their depth
 
     @property
     def has_hazards(self) -> bool:
@@ -174,37 +174,34 @@ class Sampler:
 
     def select(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo) -> Selection:
         U = self.utility_map(labels, depth, classes, camera)
+        table, z_range = self.table(classes), depth_range(self.config, camera)
         rows = row_sums(U)
         flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
-        crossing = approach_crosses(labels, np.column_stack([u, v]), depth.ravel()[flat], camera,
-                                    self.table(classes).hazard, self.config.approach_half_width)
+        crossing = approach_crosses(labels, np.column_stack([u, v]), depth.ravel()[flat], camera, table.hazard,
+                                    self.config.approach_half_width)
         flat, u, v = flat[~crossing], u[~crossing], v[~crossing]
-        selection = Selection(
+        hazards, hazard_depth = hazard_pixels(labels, depth, table.hazard, z_range, self.config.hazard_stride)
+        reason = "" if len(flat) else empty_reason(labels, depth, table, z_range, self.config.mode == "uniform")
+        return Selection(
             pixels=np.column_stack([u, v]).astype(np.int32),
             utility=U.ravel()[flat].astype(np.float32),
             depth=depth.ravel()[flat].astype(np.float32),
             U=U,
             total=float(rows.sum()),
+            reason=reason,
+            unknown_present=unknown_in_view(labels, classes, table),
+            ids_beyond_table=len(classes) < 256 and int(labels.max()) >= len(classes),
+            crossing_hazard=int(crossing.sum()),
+            hazard_pixels=hazards,
+            hazard_depth=hazard_depth,
         )
-        selection.crossing_hazard = int(crossing.sum())
-        selection.hazard_pixels, selection.hazard_depth = hazard_pixels(
-            labels, depth, self.table(classes).hazard, depth_range(self.config, camera), self.config.hazard_stride)
-        self._describe(selection, labels, depth, classes, camera)
-        return selection
 
-    def _describe(self, selection: Selection, labels, depth, classes, camera: CameraInfo) -> None:
-        """Input warnings, and the reason when nothing could be sampled."""
-        table = self.table(classes)
-        if table.unknown:
-            selection.unknown_present = tuple(
-                name for name in table.unknown
-                if np.isin(labels, [i for i, n in enumerate(classes) if n == name]).any()
-            )
-        selection.ids_beyond_table = len(classes) < 256 and int(labels.max()) >= len(classes)
-        if selection.empty:
-            z_range = depth_range(self.config, camera)
-            selection.reason = empty_reason(labels, depth, table, z_range, self.config.mode == "uniform")
+
+def unknown_in_view(labels: np.ndarray, classes, table: RoleTable) -> tuple[str, ...]:
+    """The class names without a role that label some pixel."""
+    return tuple(name for name in table.unknown
+                 if np.isin(labels, [i for i, n in enumerate(classes) if n == name]).any())
 
 
 def check_frame(labels: np.ndarray, depth: np.ndarray, camera: CameraInfo) -> None:

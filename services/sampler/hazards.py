@@ -23,7 +23,7 @@ def hazard_pixels(labels: np.ndarray, depth: np.ndarray, hazard: np.ndarray, z_r
 
 @njit(cache=True, nogil=True)
 def _on_grid(labels, depth, hazard, z_min, z_max, stride):
-    # one compiled pass: most frames show no hazard, and numpy's masks cost 0.7 ms at 640 x 480
+    # one compiled pass: most frames show no hazard, and whole-image numpy masks cost more than the loop
     first = stride // 2
     rows, cols = (labels.shape[0] - first + stride - 1) // stride, (labels.shape[1] - first + stride - 1) // stride
     pixels = np.empty((rows * cols, 2), np.int32)

@@ -4,13 +4,14 @@ The row loops get their rows as separate arrays, so that LLVM can vectorise them
 rows of one array as disjoint). Table lookups do not vectorise (no gathers): each pixel gets one.
 
 The 3x3 chamfer transform runs in integer fixed point, as OpenCV's does, on ``dist`` (H + 2, W + 2)
-int32 with a border of INF, in four sweeps instead of OpenCV's two. On the full grid a shortest path
-from a seed can always be ordered as steps that each go one row down (or each one row up), then steps
-along a row: a sweep down the image and one up it (each row from its neighbours in the row before:
-independent pixels, vectorised) relax the first part, two scans along a row the second. Only the
-drive rows need the scans, the serial part: d[x] = min(d[x], d[x -+ 1] + axial), and the rows' scans
-are independent, so four run interleaved. The scans of a row may run before the sweep up reads it:
-their values are path lengths too, no shorter than the distance. The result is the two-pass one exactly.
+int32 with a border of INF, in four sweeps instead of OpenCV's two. On the full grid, with steps
+axial <= diagonal <= 2 axial (both metrics of utility.STEPS), a shortest path from a seed can always
+be ordered as steps that each go one row down (or each one row up), then steps along a row: a sweep
+down the image and one up it (each row from its neighbours in the row before: independent pixels,
+vectorised) relax the first part, two scans along a row the second. Only the drive rows need the
+scans, the serial part: d[x] = min(d[x], d[x -+ 1] + axial), and the rows' scans are independent, so
+four run interleaved. The scans of a row may run before the sweep up reads it: their values are path
+lengths too, no shorter than the distance. The result is the two-pass one exactly.
 """
 
 from __future__ import annotations

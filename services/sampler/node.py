@@ -89,17 +89,17 @@ class SamplerNode(Node):
         queue.append(msg)
         while len(queue) > self.config.pair_queue:
             old = queue.popleft()
-            self._drop(f"dropped_unpaired_{what}", old.stamp, f"no image to pair the {what} with arrived")
+            self._drop(f"unpaired_{what}", old.stamp, f"no image to pair the {what} with arrived")
 
     def _frame(self, labels: LabelImage, depth: DepthImage) -> None:
         if self.camera is None:
-            self._drop("dropped_no_camera_info", labels.stamp, "no camera info yet")
+            self._drop("no_camera_info", labels.stamp, "no camera info yet")
             return
         try:
             with self.timings.stage("select"):
                 selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera)
         except SamplerError as e:
-            self._drop(e.counter, labels.stamp, str(e))
+            self._drop(e.reason, labels.stamp, str(e))
             return
         self._note_inputs(selection, labels)
         header = Header(stamp=labels.stamp, frame_id="world", seq=labels.header.seq)
@@ -107,7 +107,7 @@ class SamplerNode(Node):
             with self.timings.stage("debug_panels"):
                 panels = figure3(labels.data, labels.classes, selection.U, selection.pixels)
             self.bus.publish(SAMPLER_DEBUG, RgbImage(header=header.model_copy(update={"frame_id": "camera"}), data=panels))
-        self.counters["refused_crossing_hazard"] += selection.crossing_hazard
+        self.counters["refused.crossing_hazard"] += selection.crossing_hazard
         if selection.empty:
             self.counters["empty_candidates"] += 1
             self.log.debug("no candidates at %.3f: %s", labels.stamp, selection.reason)
@@ -134,7 +134,7 @@ class SamplerNode(Node):
                     points = pixels_to_world(s.pixels, s.depth, p.camera, pose)
                     hazards = pixels_to_world(s.hazard_pixels, s.hazard_depth, p.camera, pose)
             except ValueError as e:  # a pose or mount whose quaternion is not a rotation
-                self._drop("dropped_bad_pose", p.header.stamp, str(e))
+                self._drop("bad_pose", p.header.stamp, str(e))
                 continue
             if not s.empty:
                 self.bus.publish(CANDIDATES, _candidates(p.header, points, s))
@@ -146,14 +146,10 @@ class SamplerNode(Node):
             self._drop_stale(p, StalePose("newer frames are waiting"))
 
     def _drop_stale(self, p: Pending, e: StalePose) -> None:
-        self._drop("dropped_stale_pose", p.header.stamp, str(e))
+        self._drop("stale_pose", p.header.stamp, str(e))
 
-    def _drop(self, counter: str, stamp: float, why: str) -> None:
-        """Count every drop; log the 1st, 10th, 100th... of each kind so a 30 Hz stream does not flood."""
-        self.counters[counter] += 1
-        n = self.counters[counter]
-        if n == 10 ** int(np.log10(n)):
-            self.log.warning("dropped frame at %.3f (%s #%d): %s", stamp, counter, n, why)
+    def _drop(self, reason: str, stamp: float, why: str) -> None:
+        self.count(f"dropped.{reason}", "dropped frame at %.3f: %s", stamp, why)
 
     def _note_inputs(self, s: Selection, labels: LabelImage) -> None:
         if s.unknown_present:

@@ -3,9 +3,10 @@
 Conventions (the reference in tests/sampler/reference.py follows the same ones):
 - k_i counts the traversable pixels among the 8 neighbours; neighbours outside the image count as
   not traversable.
-- D is the 3x3 chamfer distance of OpenCV's ``DIST_L2`` mask 3: steps of 0.955 along rows/columns
-  and 1.3693 diagonally, the quasi-Euclidean grassfire metric of the paper, summed in fixed point
-  (``fixed_point``). A pixel of the class itself has D = 0; an absent class adds no term.
+- D is a 3x3 chamfer (grassfire) distance, the paper's quasi-Euclidean distance: the shortest
+  8-connected path with the steps of ``config.distance_metric`` (``STEPS``) along rows/columns and
+  diagonally, summed in fixed point (``fixed_point``). A pixel of the class itself has D = 0; an
+  absent class adds no term.
 - Obstacle classes each get their own transform: sum_j c_bj / D_ij^2 is not a function of the
   distance to their union. Interest classes share one transform: D_l is the distance to the nearest
   pixel of any of them.
@@ -14,6 +15,7 @@ Conventions (the reference in tests/sampler/reference.py follows the same ones):
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -22,11 +24,14 @@ import cv2
 import numpy as np
 
 from services.sampler import kernels
-from services.sampler.config import SamplerConfig
+from services.sampler.config import DistanceMetric, SamplerConfig
 
 LABEL_IDS = 256
 MIN_EXP_ARG = -87.0  # below it e^x is under float32's smallest normal: 0 to float precision
-AXIAL, DIAGONAL = float(np.float32(0.955)), float(np.float32(1.3693))  # OpenCV's DIST_L2 3x3 steps
+STEPS: dict[DistanceMetric, tuple[float, float]] = {  # (along a row or column, diagonal), in pixels
+    "opencv_l2": (float(np.float32(0.955)), float(np.float32(1.3693))),  # OpenCV's DIST_L2 3x3 mask
+    "quasi_euclidean": (1.0, math.sqrt(2.0)),
+}
 
 
 @dataclass(frozen=True)
@@ -89,11 +94,14 @@ def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:
     return cv2.inRange(depth, float(z_min), float(z_max))
 
 
-def fixed_point(height: int, width: int) -> tuple[int, np.int32, np.int32]:
-    """Fraction bits (up to 20) and the two steps in them; every distance in the image stays below
-    kernels.INF: a shortest path has at most max(H, W) steps of at most 1.37 pixels each."""
-    shift = min(20, 30 - (int(max(height, width) * 1.37) + 1).bit_length())
-    return shift, np.int32(round(AXIAL * 2**shift)), np.int32(round(DIAGONAL * 2**shift))
+def fixed_point(height: int, width: int, metric: DistanceMetric) -> tuple[int, np.int32, np.int32]:
+    """Fraction bits (up to 20) and the metric's two steps in them; every distance in the image stays
+    below kernels.INF: a shortest path has at most max(H, W) steps, none longer than the diagonal one
+    (taken rounded up to hundredths)."""
+    axial, diagonal = STEPS[metric]
+    longest = math.ceil(diagonal * 100) / 100
+    shift = min(20, 30 - (int(max(height, width) * longest) + 1).bit_length())
+    return shift, np.int32(round(axial * 2**shift)), np.int32(round(diagonal * 2**shift))
 
 
 @lru_cache(maxsize=8)
@@ -127,11 +135,11 @@ class _Scratch(threading.local):
 _scratch = _Scratch()
 
 
-def distance_to(target: np.ndarray) -> np.ndarray:
+def distance_to(target: np.ndarray, metric: DistanceMetric) -> np.ndarray:
     """The kernels' chamfer distance (float64) from every pixel to the nearest nonzero pixel of
     ``target``; inf where there is none."""
     height, width = target.shape
-    shift, axial, diagonal = fixed_point(height, width)
+    shift, axial, diagonal = fixed_point(height, width, metric)
     d = _scratch.get(height, width).dist
     kernels.chamfer(d, (target != 0).view(np.uint8), np.ones(1, np.uint8), axial, diagonal)
     d = d[1:-1, 1:-1]
@@ -167,7 +175,7 @@ def utility(
 
     # - sum_j c_bj / D_ij^2 for the obstacle classes in view, then + e^(1 - c_c D_l) if an object of
     # interest is (c_b 0 marks the interest set).
-    shift, axial, diagonal = fixed_point(height, width)
+    shift, axial, diagonal = fixed_point(height, width, config.distance_metric)
     terms = [(ids, np.float32(c_b)) for ids, c_b in table.obstacles if c_b != 0]
     terms += [(table.interest_ids, np.float32(0.0))] if table.interest_ids else []
     first_row = np.full(LABEL_IDS, -1, np.int64)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from schemas.exploration import GoalKind
+
+Point = tuple[float, float, float]
 
 
 @dataclass
@@ -14,7 +16,7 @@ class Target:
     """A plan waypoint the supervisor committed to (popped from the head of the plan)."""
 
     waypoint_id: int
-    position: tuple[float, float, float]
+    position: Point
 
     def array(self) -> np.ndarray:
         return np.asarray(self.position)
@@ -25,7 +27,7 @@ class ActiveGoal:
     """What the navigation stack was told to reach, and when it has to be there by."""
 
     goal_id: int
-    position: tuple[float, float, float]
+    position: Point
     kind: GoalKind
     sent_at: float
     t_planned: float  # s, estimated traverse time
@@ -52,15 +54,5 @@ def traverse_time(distance: float, speed: float, minimum: float) -> float:
     return max(minimum, distance / speed)
 
 
-def as_tuple(v: np.ndarray) -> tuple[float, float, float]:
+def as_tuple(v: np.ndarray) -> Point:
     return (float(v[0]), float(v[1]), float(v[2]))
-
-
-def goal_to_state(goal: ActiveGoal | Target | None) -> dict | None:
-    return None if goal is None else {f.name: getattr(goal, f.name) for f in fields(goal)}  # asdict deep-copies: slow
-
-
-def goal_from_state(cls, state: dict | None):
-    if state is None:
-        return None
-    return cls(**{**state, "position": tuple(state["position"])})

@@ -21,12 +21,11 @@ from schemas.keys import (
 from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
 from services.supervisor.errors import ClockWentBack, StaleGoal, SupervisorError
+from services.supervisor.mission import MissionState
 from services.supervisor.persistence import CorruptState, StateFiles
-from services.supervisor.snapshot import restore, to_state_parts
+from services.supervisor.snapshot import from_state, to_state_parts
 from sge.bus import Bus
 from sge.node import Node
-
-QUIET_AFTER = 3  # log a repeated failure at warning level this many times, then at debug
 
 
 class SupervisorNode(Node):
@@ -36,7 +35,7 @@ class SupervisorNode(Node):
         super().__init__(bus, config)
         self.files = None if config.state_dir is None else StateFiles(config.state_dir)
         self.core = self._load()
-        self.resumed = self.core.goal_counter > 0
+        self.resumed = self.mission.goal_counter > 0
         self._last_progress: MissionProgress | None = None
         self._last_progress_at = float("-inf")
         self._last_save_at = float("-inf")
@@ -44,11 +43,15 @@ class SupervisorNode(Node):
         bus.subscribe(REGISTERED_SCAN, lambda m: self._handle("scan", self._on_scan, m))
         bus.subscribe(PLAN, lambda m: self._handle("plan", self._on_plan, m))
         bus.subscribe(NAV_STATUS, lambda m: self._handle("nav_status", self._on_nav_status, m))
-        bus.serve(TABOO, lambda: self.core.taboo.message(self.core.now))
-        bus.serve(EXPLORED, lambda: self.core.explored.full_update(self.core.now))
-        bus.serve(RELOCATION_GRAPH, lambda: self.core.graph.message(self.core.now))
-        bus.serve(PROGRESS, lambda: self.core.progress())
+        bus.serve(TABOO, lambda: self.mission.taboo.message(self.mission.now))
+        bus.serve(EXPLORED, lambda: self.mission.explored.full_update(self.mission.now))
+        bus.serve(RELOCATION_GRAPH, lambda: self.mission.graph.message(self.mission.now))
+        bus.serve(PROGRESS, lambda: self.mission.progress())
         self._announce()
+
+    @property
+    def mission(self) -> MissionState:
+        return self.core.mission
 
     def _load(self) -> Supervisor:
         if self.files is None:
@@ -65,18 +68,19 @@ class SupervisorNode(Node):
         if state is None:
             return Supervisor(self.config, self.counters)
         self.counters["state_restored"] += 1
-        core = restore(self.config, state, self.counters)
-        self.log.info("resumed mission: state %s, goal %d, %d taboo regions", core.state, core.goal_counter, len(core.taboo))
-        return core
+        mission = from_state(state)
+        self.log.info("resumed mission: state %s, goal %d, %d taboo regions", mission.state, mission.goal_counter,
+                      len(mission.taboo))
+        return Supervisor(self.config, self.counters, mission)
 
     def _announce(self) -> None:
         """Late joiners and a resumed mission: the current taboo list, graph, explored set and goal."""
-        core = self.core
-        self.bus.publish(TABOO, core.taboo.message(core.now))
-        self.bus.publish(RELOCATION_GRAPH, core.graph.message(core.now))
-        self.bus.publish(EXPLORED, core.explored.full_update(core.now))
-        if self.resumed and core.active is not None:
-            self.bus.publish(NAV_GOAL, core.active_goal_message())
+        m = self.mission
+        self.bus.publish(TABOO, m.taboo.message(m.now))
+        self.bus.publish(RELOCATION_GRAPH, m.graph.message(m.now))
+        self.bus.publish(EXPLORED, m.explored.full_update(m.now))
+        if self.resumed and m.active is not None:
+            self.bus.publish(NAV_GOAL, m.goal_message())
         self._publish_progress(force=True)
 
     def close(self) -> None:
@@ -122,45 +126,43 @@ class SupervisorNode(Node):
             handler(msg)
 
     def _failed(self, stage: str, error: SupervisorError) -> None:
-        key = f"dropped.{stage}.{error.reason}"
-        self.counters[key] += 1
-        quiet = isinstance(error, StaleGoal) or self.counters[key] > QUIET_AFTER
-        level = logging.DEBUG if quiet else logging.WARNING
-        self.log.log(level, "dropped %s: %s", stage, error)
+        level = logging.DEBUG if isinstance(error, StaleGoal) else logging.WARNING  # stale statuses are normal
+        self.count(f"dropped.{stage}.{error.reason}", "dropped %s: %s", stage, error, level=level)
 
     def _flush(self) -> None:
-        core = self.core
-        out = core.take()
+        out, m = self.core.take(), self.mission
         for goal in out.goals:
             self.bus.publish(NAV_GOAL, goal)
         for event in out.events:
             self.bus.publish(WAYPOINT_EVENTS, event)
         if out.taboo_changed:
-            self.bus.publish(TABOO, core.taboo.message(core.now))
+            self.bus.publish(TABOO, m.taboo.message(m.now))
         for update in out.explored:
             self.bus.publish(EXPLORED, update)
         if out.graph_changed:
-            self.bus.publish(RELOCATION_GRAPH, core.graph.message(core.now))
+            self.bus.publish(RELOCATION_GRAPH, m.graph.message(m.now))
         self._publish_progress()
         self._persist(out.persist_now)
 
     def _publish_progress(self, force: bool = False) -> None:
-        progress = self.core.progress()
+        m = self.mission
+        progress = m.progress()
         changed = self._last_progress is None or progress.model_copy(update={"header": self._last_progress.header}) != self._last_progress
-        if force or changed or self.core.now - self._last_progress_at >= self.config.progress_period_s:
+        if force or changed or m.now - self._last_progress_at >= self.config.progress_period_s:
             self.bus.publish(PROGRESS, progress)
-            self._last_progress, self._last_progress_at = progress, self.core.now
+            self._last_progress, self._last_progress_at = progress, m.now
 
     def _persist(self, now: bool) -> None:
         """``now``: a decision changed, write it durably at once; else at most every persist_period_s."""
         if self.files is None:
             return
-        if not now and self.core.now - self._last_save_at < self.config.persist_period_s:
+        m = self.mission
+        if not now and m.now - self._last_save_at < self.config.persist_period_s:
             return
         try:
-            self.files.save(*to_state_parts(self.core), durable=now)
+            self.files.save(*to_state_parts(m), durable=now)
         except OSError as e:
             self.counters["state_save_failed"] += 1
             self.log.error("could not save the mission state: %s", e)
             return
-        self._last_save_at = self.core.now
+        self._last_save_at = m.now

@@ -1,7 +1,7 @@
 """The supervisor's policy (Algorithm 2): one table of named states and transitions.
 
 The core turns inputs into events (a plan with a pending waypoint is GOAL or FAR_GOAL, a goal that
-runs past its time budget is EXPIRED, ...), looks up (state, event) here and runs the named action.
+runs past its time budget is EXPIRED, ...), looks up (state, event) here and runs the action.
 A pair that is not in the table is ignored: e.g. a new plan while navigating does not interrupt the
 current goal, and exploration pauses while relocating.
 """
@@ -34,35 +34,52 @@ class Event(StrEnum):
     IDLE_TIMEOUT = "idle_timeout"  # waiting with no pending waypoint for completion_idle_s, nothing to revisit
 
 
-S, E = State, Event
-TRANSITIONS: dict[tuple[State, Event], tuple[State, str]] = {
-    (S.STARTING, E.GOAL): (S.NAVIGATING, "send_goal"),
-    (S.STARTING, E.FAR_GOAL): (S.RELOCATING, "start_relocation"),
-    (S.WAITING, E.GOAL): (S.NAVIGATING, "send_goal"),
-    (S.WAITING, E.FAR_GOAL): (S.RELOCATING, "start_relocation"),
-    (S.WAITING, E.LOOK): (S.LOOKING, "send_look"),
-    (S.WAITING, E.REVISIT): (S.REVISITING, "start_revisit"),
-    (S.WAITING, E.IDLE_TIMEOUT): (S.COMPLETE, "declare_complete"),
-    (S.LOOKING, E.REACHED): (S.WAITING, "end_look"),
-    (S.LOOKING, E.FAILED): (S.WAITING, "end_look"),
-    (S.LOOKING, E.EXPIRED): (S.WAITING, "abort_look"),
-    (S.NAVIGATING, E.REACHED): (S.WAITING, "mark_visited"),
-    (S.NAVIGATING, E.FAILED): (S.WAITING, "mark_failed"),
-    (S.NAVIGATING, E.EXPIRED): (S.WAITING, "mark_failed"),
-    (S.RELOCATING, E.NODE_REACHED): (S.RELOCATING, "send_next_node"),
-    (S.RELOCATING, E.PATH_DONE): (S.NAVIGATING, "send_goal"),
-    (S.RELOCATING, E.FAILED): (S.NAVIGATING, "abort_relocation"),
-    (S.RELOCATING, E.EXPIRED): (S.NAVIGATING, "abort_relocation"),
-    (S.REVISITING, E.NODE_REACHED): (S.REVISITING, "send_next_node"),
-    (S.REVISITING, E.PATH_DONE): (S.WAITING, "end_revisit"),
-    (S.REVISITING, E.FAILED): (S.WAITING, "fail_revisit"),
-    (S.REVISITING, E.EXPIRED): (S.WAITING, "abort_revisit"),
-    (S.REVISITING, E.GOAL): (S.NAVIGATING, "send_goal"),  # a waypoint seen on the way: the nav preempts
-    (S.REVISITING, E.FAR_GOAL): (S.RELOCATING, "start_relocation"),
-    (S.COMPLETE, E.GOAL): (S.NAVIGATING, "send_goal"),
-    (S.COMPLETE, E.FAR_GOAL): (S.RELOCATING, "start_relocation"),
+class Action(StrEnum):
+    SEND_GOAL = "send_goal"  # drive to the target waypoint
+    START_RELOCATION = "start_relocation"  # the first node of the relocation path
+    SEND_NEXT_NODE = "send_next_node"
+    ABORT_RELOCATION = "abort_relocation"  # a leg failed: forget its edge, drive to the target directly
+    MARK_VISITED = "mark_visited"
+    MARK_FAILED = "mark_failed"  # cancel, make the target taboo
+    SEND_LOOK = "send_look"  # turn in place
+    END_LOOK = "end_look"
+    ABORT_LOOK = "abort_look"  # cancel the turn, which still counts
+    START_REVISIT = "start_revisit"
+    END_REVISIT = "end_revisit"  # the place counts as looked around from, reached or not
+    FAIL_REVISIT = "fail_revisit"  # forget the failed leg's edge
+    ABORT_REVISIT = "abort_revisit"  # cancel, forget the leg's edge
+    DECLARE_COMPLETE = "declare_complete"
+
+
+S, E, A = State, Event, Action
+TRANSITIONS: dict[tuple[State, Event], tuple[State, Action]] = {
+    (S.STARTING, E.GOAL): (S.NAVIGATING, A.SEND_GOAL),
+    (S.STARTING, E.FAR_GOAL): (S.RELOCATING, A.START_RELOCATION),
+    (S.WAITING, E.GOAL): (S.NAVIGATING, A.SEND_GOAL),
+    (S.WAITING, E.FAR_GOAL): (S.RELOCATING, A.START_RELOCATION),
+    (S.WAITING, E.LOOK): (S.LOOKING, A.SEND_LOOK),
+    (S.WAITING, E.REVISIT): (S.REVISITING, A.START_REVISIT),
+    (S.WAITING, E.IDLE_TIMEOUT): (S.COMPLETE, A.DECLARE_COMPLETE),
+    (S.LOOKING, E.REACHED): (S.WAITING, A.END_LOOK),
+    (S.LOOKING, E.FAILED): (S.WAITING, A.END_LOOK),
+    (S.LOOKING, E.EXPIRED): (S.WAITING, A.ABORT_LOOK),
+    (S.NAVIGATING, E.REACHED): (S.WAITING, A.MARK_VISITED),
+    (S.NAVIGATING, E.FAILED): (S.WAITING, A.MARK_FAILED),
+    (S.NAVIGATING, E.EXPIRED): (S.WAITING, A.MARK_FAILED),
+    (S.RELOCATING, E.NODE_REACHED): (S.RELOCATING, A.SEND_NEXT_NODE),
+    (S.RELOCATING, E.PATH_DONE): (S.NAVIGATING, A.SEND_GOAL),
+    (S.RELOCATING, E.FAILED): (S.NAVIGATING, A.ABORT_RELOCATION),
+    (S.RELOCATING, E.EXPIRED): (S.NAVIGATING, A.ABORT_RELOCATION),
+    (S.REVISITING, E.NODE_REACHED): (S.REVISITING, A.SEND_NEXT_NODE),
+    (S.REVISITING, E.PATH_DONE): (S.WAITING, A.END_REVISIT),
+    (S.REVISITING, E.FAILED): (S.WAITING, A.FAIL_REVISIT),
+    (S.REVISITING, E.EXPIRED): (S.WAITING, A.ABORT_REVISIT),
+    (S.REVISITING, E.GOAL): (S.NAVIGATING, A.SEND_GOAL),  # a waypoint seen on the way: the nav preempts
+    (S.REVISITING, E.FAR_GOAL): (S.RELOCATING, A.START_RELOCATION),
+    (S.COMPLETE, E.GOAL): (S.NAVIGATING, A.SEND_GOAL),
+    (S.COMPLETE, E.FAR_GOAL): (S.RELOCATING, A.START_RELOCATION),
 }
 
 
-def transition(state: State, event: Event) -> tuple[State, str] | None:
+def transition(state: State, event: Event) -> tuple[State, Action] | None:
     return TRANSITIONS.get((state, event))

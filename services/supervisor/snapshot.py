@@ -1,72 +1,109 @@
-"""What of the supervisor survives a restart, as plain JSON-able data, and how it is restored."""
+"""A ``MissionState`` as plain JSON-able data and back, field by field from the declared types.
+
+A new field of ``MissionState`` (or of the goals in it) is saved and restored without a change here,
+as long as its type is one of those ``codec`` knows. A field missing from a file restores to its
+default, so a file written before the field existed still loads.
+"""
 
 from __future__ import annotations
 
-from collections import Counter
+import dataclasses
+import types
+import typing
+from collections.abc import Callable
+from enum import Enum
+from typing import Any
 
 import numpy as np
 
-from services.supervisor.config import SupervisorConfig
-from services.supervisor.core import Supervisor
-from services.supervisor.explored import ExploredRegion
-from services.supervisor.goals import ActiveGoal, Target, goal_from_state, goal_to_state
-from services.supervisor.policy import State
-from services.supervisor.relocation import TraversedGraph
-from services.supervisor.taboo import TabooStore
+from services.supervisor.mission import MissionState
+
+Encode = Callable[[Any], Any]
+Decode = Callable[[Any], Any]
 
 
-def to_state(sup: Supervisor) -> dict:
-    return {**small_state(sup), "explored": sup.explored.to_state()}
+def _same(value: Any) -> Any:
+    return value
 
 
-def to_state_parts(sup: Supervisor) -> tuple[dict, dict[str, str]]:
-    """``to_state`` for the file: the explored set (the bulk of it) comes as its cached JSON text."""
-    return small_state(sup), {"explored": sup.explored.state_json()}
+def codec(tp: Any) -> tuple[Encode, Decode]:
+    """To plain data and back, for a declared type."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        (inner,) = (a for a in args if a is not type(None))  # only ``X | None``
+        enc, dec = codec(inner)
+        return (lambda v: None if v is None else enc(v)), (lambda d: None if d is None else dec(d))
+    if origin is list:
+        enc, dec = codec(args[0])
+        return (lambda v: [enc(x) for x in v]), (lambda d: [dec(x) for x in d])
+    if origin is set:
+        enc, dec = codec(args[0])
+        return (lambda v: sorted(enc(x) for x in v)), (lambda d: {dec(x) for x in d})
+    if origin is tuple:
+        return list, tuple
+    if origin is typing.Literal:
+        return _same, _same
+    if tp is np.ndarray:
+        return (lambda v: v.tolist()), (lambda d: np.asarray(d, dtype=np.float64))
+    if isinstance(tp, type) and issubclass(tp, Enum):
+        return (lambda v: v.value), tp
+    if dataclasses.is_dataclass(tp):
+        return _dataclass_codec(tp)
+    if hasattr(tp, "from_state"):  # the stores keep their own format
+        return (lambda v: v.to_state()), tp.from_state
+    if tp in (int, float, str, bool):
+        return _same, tp
+    raise TypeError(f"no state conversion for {tp!r}")
 
 
-def small_state(sup: Supervisor) -> dict:
-    return {
-        "state": str(sup.state),
-        "now": sup.now,
-        "robot": None if sup.robot is None else sup.robot.tolist(),
-        "heading": sup.heading,
-        "looks": sup.looks,
-        "looked": [list(p) for p in sup.looked],
-        "goal_counter": sup.goal_counter,
-        "active": goal_to_state(sup.active),
-        "target": goal_to_state(sup.target),
-        "relocation_path": [list(p) for p in sup.relocation_path],
-        "plan": [goal_to_state(t) for t in sup.plan],
-        "finished": sorted(sup.finished),
-        "visited": sup.visited,
-        "failed": sup.failed,
-        "relocations": sup.relocations,
-        "waiting_since": sup.waiting_since,
-        "last_full_explored": sup.last_full_explored,
-        "reason": sup.reason,
-        "taboo": sup.taboo.to_state(),
-        "graph": sup.graph.to_state(),
-    }
+Field = tuple[str, type, Encode, Decode, Callable[[], Any] | None]  # name, type, codec, default maker
 
 
-def restore(config: SupervisorConfig, state: dict, counters: Counter | None = None) -> Supervisor:
-    sup = Supervisor(config, counters)
-    sup.state = State(state["state"])
-    sup.now = float(state["now"])
-    sup.robot = None if state["robot"] is None else np.asarray(state["robot"], dtype=np.float64)
-    sup.heading, sup.looks = state.get("heading"), int(state.get("looks", 0))
-    sup.looked = [tuple(p) for p in state.get("looked", [])]
-    sup.goal_counter = int(state["goal_counter"])
-    sup.active = goal_from_state(ActiveGoal, state["active"])
-    sup.target = goal_from_state(Target, state["target"])
-    sup.relocation_path = [tuple(p) for p in state["relocation_path"]]
-    sup.plan = [goal_from_state(Target, t) for t in state["plan"]]
-    sup.finished = set(state["finished"])
-    sup.visited, sup.failed, sup.relocations = state["visited"], state["failed"], state["relocations"]
-    sup.waiting_since = state["waiting_since"]
-    sup.last_full_explored = state["last_full_explored"]
-    sup.reason = state["reason"]
-    sup.taboo = TabooStore.from_state(state["taboo"])
-    sup.explored = ExploredRegion.from_state(state["explored"])
-    sup.graph = TraversedGraph.from_state(state["graph"])
-    return sup
+def _fields(cls: type) -> list[Field]:
+    hints = typing.get_type_hints(cls)
+    return [(f.name, hints[f.name], *codec(hints[f.name]), _default(f)) for f in dataclasses.fields(cls)]
+
+
+def _default(f: dataclasses.Field) -> Callable[[], Any] | None:
+    if f.default is not dataclasses.MISSING:
+        return lambda: f.default
+    return None if f.default_factory is dataclasses.MISSING else f.default_factory
+
+
+def _dataclass_codec(cls: type) -> tuple[Encode, Decode]:
+    fields = _fields(cls)
+    return (lambda v: _encode_fields(fields, v)), (lambda d: _decode_fields(cls, fields, d))
+
+
+def _encode_fields(fields: list[Field], obj: Any) -> dict:
+    return {name: enc(getattr(obj, name)) for name, _, enc, _, _ in fields}
+
+
+def _decode_fields(cls: type, fields: list[Field], data: dict) -> Any:
+    values = {}
+    for name, _, _, dec, default in fields:
+        if name in data:
+            values[name] = dec(data[name])
+        elif default is not None:
+            values[name] = default()
+        else:
+            raise KeyError(f"{cls.__name__} state lacks {name!r}")
+    return cls(**values)
+
+
+FIELDS = _fields(MissionState)
+SMALL = [f for f in FIELDS if not hasattr(f[1], "state_json")]
+CACHED_JSON = [f[0] for f in FIELDS if hasattr(f[1], "state_json")]  # kept as ready JSON text by their owner
+
+
+def to_state(mission: MissionState) -> dict:
+    return _encode_fields(FIELDS, mission)
+
+
+def to_state_parts(mission: MissionState) -> tuple[dict, dict[str, str]]:
+    """``to_state`` for the file, with the explored set (the bulk of it) as its cached JSON text."""
+    return _encode_fields(SMALL, mission), {name: getattr(mission, name).state_json() for name in CACHED_JSON}
+
+
+def from_state(state: dict) -> MissionState:
+    return _decode_fields(MissionState, FIELDS, state)

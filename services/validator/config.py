@@ -30,8 +30,8 @@ class TraversabilitySettings(BaseModel):
     max_slope_deg: float = Field(20.0, gt=0, lt=90)
     ground_radius: float = Field(1.5, gt=0)  # m, neighbourhood searched for the local ground
     # m, searched for ground under a candidate whose own cell is unobserved: LiDAR rings leave gaps of
-    # several metres at 10-15 m, where a camera still sees tree canopies (campus seed 0: 15 goals failed
-    # "on another level" with 1.5 m)
+    # several metres at 10-15 m, where a camera still sees tree canopies (with ground_radius alone, goals
+    # up in the canopy failed "on another level")
     gap_ground_radius: float = Field(4.0, gt=0)
     slope_baseline: float = Field(0.75, gt=0)  # m, half the span of the central difference for slopes
     robot_radius: float = Field(0.4, ge=0)  # m, footprint that must be free of obstacles and steep cells

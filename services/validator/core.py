@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from schemas import ExploredUpdate, Header, PointCloud, TabooList, ValidatedWaypoints, WaypointCandidates
+from schemas.regions import ExploredVoxels, TabooRegions
+from services.validator.boundary import Boundary
 from services.validator.config import ValidatorConfig
-from services.validator.regions import Boundary, ExploredVoxels, TabooRegions
 from services.validator.traversability import TraversabilityMap
 
 INVALID, BOUNDARY, TABOO, EXPLORED = "invalid", "boundary", "taboo", "explored"
@@ -56,7 +57,7 @@ class Validator:
         self.boundary = Boundary(config.boundary)
         self.traversability = TraversabilityMap(config.traversability)
         self.taboo = TabooRegions()
-        self.explored = ExploredVoxels(config.explored_z_tolerance)
+        self.explored = ExploredVoxels()
         self.robot: np.ndarray | None = None
 
     def reconfigure(self, config: ValidatorConfig) -> None:
@@ -64,7 +65,6 @@ class Validator:
         if config.traversability != self.config.traversability:
             self.traversability = TraversabilityMap(config.traversability)
         self.boundary = Boundary(config.boundary)
-        self.explored.z_tolerance = config.explored_z_tolerance
         self.config = config
 
     def set_robot(self, position: np.ndarray) -> None:
@@ -81,12 +81,12 @@ class Validator:
 
     def set_taboo(self, msg: TabooList) -> None:
         try:
-            self.taboo.replace(msg)
+            self.taboo.replace(msg.centres, msg.half_sizes, msg.expires)
         except ValueError as e:
             raise MalformedTaboo(str(e)) from e
 
     def add_explored(self, msg: ExploredUpdate) -> None:
-        self.explored.apply(msg)
+        self.explored.update(msg.voxel_size, msg.voxels, msg.full)
 
     def check(self, points: np.ndarray, now: float) -> Verdict:
         reasons = np.full(len(points), "", dtype=object)
@@ -95,8 +95,8 @@ class Validator:
         checks = (
             lambda p: _label(~self.boundary.inside(p), BOUNDARY),
             self._untraversable,
-            lambda p: _label(self.taboo.hits(p, self.config.taboo_radius, now), TABOO),
-            lambda p: _label(self.explored.contains(p), EXPLORED),
+            lambda p: _label(self.taboo.contains(p, now, self.config.taboo_radius), TABOO),
+            lambda p: _label(self.explored.contains(p, self.config.explored_z_tolerance), EXPLORED),
         )
         for failures in checks:
             idx = np.flatnonzero(pending)

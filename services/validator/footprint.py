@@ -2,10 +2,10 @@
 
 A candidate's verdict needs the obstacle and steep layers on its robot-radius disc only. Steep on a
 disc cell reads the ground ``k`` cells ahead and behind in four directions, and ground (obstacle) on
-any cell reads ``zmin`` within ``ground_radius``. So per candidate: ~100 cells whose obstacle flag is
-needed, each a min over the ~113-cell ground disc, gathered from a padded copy of the grid. Each
-term and comparison is the one ``ndimage.grey_erosion`` and the full-grid slope test compute, so the
-flags are bit-for-bit those of the full classification.
+any cell reads ``zmin`` within ``ground_radius``. So per candidate: the cells whose obstacle flag is
+needed, each a min over the ground disc, gathered from a padded copy of the grid. Each term and
+comparison is the one ``ndimage.grey_erosion`` and the full-grid slope test compute, so the flags are
+bit-for-bit those of the full classification.
 """
 
 from __future__ import annotations

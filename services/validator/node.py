@@ -68,5 +68,4 @@ class ValidatorNode(Node):
         self.bus.publish(WAYPOINTS, out)
 
     def _dropped(self, error: ValidatorError, what: str) -> None:
-        self.counters[f"dropped.{error.reason}"] += 1
-        self.log.warning("dropped %s: %s", what, error)
+        self.count(f"dropped.{error.reason}", "dropped %s: %s", what, error)

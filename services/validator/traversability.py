@@ -43,7 +43,7 @@ class TraversabilityMap:
     """Cells are indexed [ix, iy] from ``origin`` (the integer world cell of the window's corner)."""
 
     def __init__(self, settings: TraversabilitySettings):
-        self.s = settings
+        self.settings = settings
         self.n = max(3, int(round(settings.window_size / settings.cell_size)))
         self.origin: np.ndarray | None = None
         self.robot: np.ndarray | None = None  # where the last scan was inserted from
@@ -68,11 +68,11 @@ class TraversabilityMap:
         self.zmin, self.zmax = self._zmin_padded[inner, inner], self._zmax_padded[inner, inner]
 
     def cells_of(self, xy: np.ndarray) -> np.ndarray:
-        return np.floor(xy / self.s.cell_size).astype(np.int64) - self.origin
+        return np.floor(xy / self.settings.cell_size).astype(np.int64) - self.origin
 
     def follow(self, position: np.ndarray) -> None:
         """Keep the window centred on the robot; cells that stay inside keep their heights."""
-        wanted = np.floor(position[:2] / self.s.cell_size).astype(np.int64) - self.n // 2
+        wanted = np.floor(position[:2] / self.settings.cell_size).astype(np.int64) - self.n // 2
         if self.origin is None:
             self.origin = wanted
             return
@@ -93,8 +93,8 @@ class TraversabilityMap:
             keep = ~self._overhead(z - robot[2], horizontal)
         keep &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
         self.robot = np.asarray(robot, dtype=np.float64)
-        cx = np.floor(x[keep] / self.s.cell_size).astype(np.int64) - self.origin[0]
-        cy = np.floor(y[keep] / self.s.cell_size).astype(np.int64) - self.origin[1]
+        cx = np.floor(x[keep] / self.settings.cell_size).astype(np.int64) - self.origin[0]
+        cy = np.floor(y[keep] / self.settings.cell_size).astype(np.int64) - self.origin[1]
         inside = (cx >= 0) & (cx < self.n) & (cy >= 0) & (cy < self.n)
         pad, size = self._lazy.st.pad, self._zmin_padded.shape[1]
         flat = (cx[inside] + pad) * size + (cy[inside] + pad)
@@ -107,7 +107,7 @@ class TraversabilityMap:
     def _overhead(self, rise: np.ndarray, horizontal: np.ndarray) -> np.ndarray:
         """Higher above the robot than terrain ahead can rise: a canopy or a ceiling (NaN: False)."""
         with np.errstate(invalid="ignore"):
-            return rise > self.s.overhead_clearance + self.s.overhead_ratio * horizontal
+            return rise > self.settings.overhead_clearance + self.settings.overhead_ratio * horizontal
 
     def layers(self) -> Layers:
         if self._layers is None:
@@ -158,8 +158,8 @@ class TraversabilityMap:
         """A candidate over an unobserved cell (between LiDAR rings) still has to be near the lowest
         observed ground within ``gap_ground_radius``, up to the slope limit: a camera pixel labelled as a
         baseline class up in a canopy is not a place to drive to."""
-        r = int(np.ceil(self.s.gap_ground_radius / self.s.cell_size))
-        allowed = self.s.ground_tolerance + self.s.gap_ground_radius * self._tan
+        r = int(np.ceil(self.settings.gap_ground_radius / self.settings.cell_size))
+        allowed = self.settings.ground_tolerance + self.settings.gap_ground_radius * self._tan
         out = np.zeros(len(points), bool)
         for i, (x, y) in enumerate(zip(cx.tolist(), cy.tolist(), strict=True)):
             ground = self.zmin[max(x - r, 0) : x + r + 1, max(y - r, 0) : y + r + 1].min()
@@ -171,16 +171,16 @@ class TraversabilityMap:
         if len(points) == 0:
             return reasons
         if self.origin is None:
-            reasons[:] = UNOBSERVED if self.s.unobserved == "reject" else OK
+            reasons[:] = UNOBSERVED if self.settings.unobserved == "reject" else OK
             return reasons
         cells = self.cells_of(points[:, :2])
         inside = np.all((cells >= 0) & (cells < self.n), axis=1)
         cx, cy = np.clip(cells[:, 0], 0, self.n - 1), np.clip(cells[:, 1], 0, self.n - 1)
         own_observed = inside & np.isfinite(self.zmin[cx, cy])
         near_obstacle, near_steep = near(cells)
-        off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > self.s.ground_tolerance)
+        off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > self.settings.ground_tolerance)
         off_ground |= inside & ~own_observed & self._above_nearby_ground(points, cx, cy)
-        unobserved = ~own_observed & (self.s.unobserved == "reject")
+        unobserved = ~own_observed & (self.settings.unobserved == "reject")
         if self.robot is not None:  # where the scans' overhead returns go, a candidate cannot be ground
             rise, horizontal = points[:, 2] - self.robot[2], np.hypot(*(points[:, :2] - self.robot[:2]).T)
             off_ground |= self._overhead(rise, horizontal)

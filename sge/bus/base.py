@@ -45,7 +45,7 @@ class Bus(ABC):
         try:
             msg = decode(payload, topic.model)
         except DecodeError as e:
-            self.counters[f"dropped_decode.{topic.path}"] += 1
+            self.counters[f"dropped.decode.{topic.path}"] += 1
             log.warning("dropped message on %s: %s", key, e)
             return None
         self.counters[f"received.{topic.path}"] += 1

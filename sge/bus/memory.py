@@ -1,7 +1,9 @@
 """In-memory deterministic bus with virtual time: many nodes in one process, one event order.
 
-Every message still goes through the codec, so node tests exercise the same bytes as Zenoh.
-Time only moves when every queue is empty: it jumps to the next timer. Same inputs, same run.
+Every message still goes through the codec, so node tests exercise the same bytes as Zenoh, and
+delivery follows Zenoh's: a sensor subscription keeps only its latest undelivered sample (latest
+wins, counted as overwritten), a control subscription gets every message in order. Time only moves
+when every queue is empty: it jumps to the next timer. Same inputs, same run.
 """
 
 from __future__ import annotations
@@ -10,31 +12,78 @@ import heapq
 import itertools
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from schemas import Message, encode
-from schemas.keys import Topic
+from schemas.keys import Stream, Topic
 from sge.bus.base import Bus, Handler, key_matches
+
+
+@dataclass(eq=False)
+class _Subscription:
+    pattern: str
+    topic: Topic
+    handler: Handler
+    owner: MemoryBus
+    ring: tuple[str, bytes] | None = None  # a sensor sample waiting to be delivered
+
+    def deliver(self, key: str, payload: bytes) -> None:
+        if not self.owner.closed:
+            msg = self.owner._decode(self.topic, key, payload)
+            if msg is not None:
+                self.handler(msg)
 
 
 class MemoryHub:
     def __init__(self, robot: str = "robot"):
         self.robot = robot
         self.time = 0.0
-        self._queue: deque[tuple[str, bytes]] = deque()
-        self._subs: list[tuple[str, Topic, Handler, MemoryBus]] = []
+        self.stopped = False
+        # What is waiting: (subscription, key, payload) for control messages, (subscription, None, None)
+        # for a sensor subscription whose ring holds a sample.
+        self._queue: deque[tuple[_Subscription, str | None, bytes | None]] = deque()
+        self._subs: list[_Subscription] = []
         self._servers: list[tuple[str, Callable[[], Message], MemoryBus]] = []
         self._timers: list[tuple[float, int, float, Callable[[], None], MemoryBus]] = []
         self._seq = itertools.count()
         self._presence: dict[str, MemoryBus] = {}
         self._watchers: list[tuple[Callable[[str, bool], None], MemoryBus]] = []
-        self.stopped = False
-        self._match_cache: dict[str, list] = {}
-        self._match_cache_size = -1
+        self._match_cache: dict[str, list[_Subscription]] = {}
 
     def bus(self) -> MemoryBus:
         return MemoryBus(self)
 
-    def _set_presence(self, service: str, bus: MemoryBus, alive: bool) -> None:
+    def subscribe(self, sub: _Subscription) -> None:
+        self._subs.append(sub)
+        self._match_cache.clear()
+
+    def publish(self, key: str, topic: Topic, payload: bytes) -> None:
+        for sub in self._matching(key):
+            if topic.stream is Stream.CONTROL:
+                self._queue.append((sub, key, payload))
+                continue
+            if sub.ring is None:
+                self._queue.append((sub, None, None))
+            else:
+                sub.owner.counters[f"overwritten.{topic.path}"] += 1
+            sub.ring = (key, payload)
+
+    def serve(self, key: str, handler: Callable[[], Message], owner: MemoryBus) -> None:
+        self._servers.append((key, handler, owner))
+
+    def servers(self, pattern: str) -> list[tuple[str, Callable[[], Message], MemoryBus]]:
+        return [s for s in self._servers if not s[2].closed and key_matches(pattern, s[0])]
+
+    def add_timer(self, period: float, callback: Callable[[], None], owner: MemoryBus) -> None:
+        heapq.heappush(self._timers, (self.time + period, next(self._seq), period, callback, owner))
+
+    def watch(self, handler: Callable[[str, bool], None], owner: MemoryBus) -> None:
+        self._watchers.append((handler, owner))
+
+    def alive(self) -> set[str]:
+        return set(self._presence)
+
+    def set_presence(self, service: str, bus: MemoryBus, alive: bool) -> None:
         if alive:
             self._presence[service] = bus
         else:
@@ -43,23 +92,18 @@ class MemoryHub:
             if not owner.closed:
                 handler(service, alive)
 
-    def _matching(self, key: str) -> list:
-        """Subscriptions for a key, cached until the subscription list changes."""
-        if self._match_cache_size != len(self._subs):
-            self._match_cache, self._match_cache_size = {}, len(self._subs)
+    def _matching(self, key: str) -> list[_Subscription]:
         found = self._match_cache.get(key)
         if found is None:
-            found = self._match_cache[key] = [s for s in self._subs if key_matches(s[0], key)]
+            found = self._match_cache[key] = [s for s in self._subs if key_matches(s.pattern, key)]
         return found
 
     def drain(self) -> None:
         while self._queue:
-            key, payload = self._queue.popleft()
-            for _pattern, topic, handler, owner in self._matching(key):
-                if not owner.closed:
-                    msg = owner._decode(topic, key, payload)
-                    if msg is not None:
-                        handler(msg)
+            sub, key, payload = self._queue.popleft()
+            if key is None:
+                (key, payload), sub.ring = sub.ring, None
+            sub.deliver(key, payload)
 
     def step(self) -> bool:
         """Drain, then advance to and fire the next timer; False when nothing is left to do."""
@@ -96,38 +140,36 @@ class MemoryBus(Bus):
 
     def publish(self, topic: Topic, msg: Message, service: str | None = None) -> None:
         self.counters[f"published.{topic.path}"] += 1
-        self.hub._queue.append((self.key(topic, service), encode(msg)))
+        self.hub.publish(self.key(topic, service), topic, encode(msg))
 
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
-        self.hub._subs.append((self.key(topic, service), topic, handler, self))
+        self.hub.subscribe(_Subscription(self.key(topic, service), topic, handler, self))
 
     def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None) -> None:
-        self.hub._servers.append((self.key(topic, service), handler, self))
+        self.hub.serve(self.key(topic, service), handler, self)
 
     def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]:
-        pattern = self.key(topic, service)
         replies = []
-        for key, handler, owner in self.hub._servers:
-            if not owner.closed and key_matches(pattern, key):
-                msg = self._decode(topic, key, encode(handler()))
-                if msg is not None:
-                    replies.append(msg)
+        for key, handler, _owner in self.hub.servers(self.key(topic, service)):
+            msg = self._decode(topic, key, encode(handler()))
+            if msg is not None:
+                replies.append(msg)
         return replies
 
     def declare_alive(self, service: str) -> None:
         self._services.append(service)
-        self.hub._set_presence(service, self, True)
+        self.hub.set_presence(service, self, True)
 
     def alive(self, timeout: float = 1.0) -> set[str]:
-        return set(self.hub._presence)
+        return self.hub.alive()
 
     def on_presence(self, handler: Callable[[str, bool], None]) -> None:
-        self.hub._watchers.append((handler, self))
+        self.hub.watch(handler, self)
 
     def timer(self, period: float, callback: Callable[[], None]) -> None:
         if period <= 0:
             raise ValueError(f"timer period must be positive, got {period}")
-        heapq.heappush(self.hub._timers, (self.hub.time + period, next(self.hub._seq), period, callback, self))
+        self.hub.add_timer(period, callback, self)
 
     def now(self) -> float:
         return self.hub.time
@@ -140,4 +182,4 @@ class MemoryBus(Bus):
         """Like a killed process: subscriptions, timers and presence vanish."""
         self.closed = True
         for service in self._services:
-            self.hub._set_presence(service, self, False)
+            self.hub.set_presence(service, self, False)

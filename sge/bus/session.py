@@ -1,34 +1,31 @@
-"""The one place a Zenoh session is opened from configuration."""
+"""Zenoh, in the one module that imports it: a session opened from configuration, and the bus over it.
+
+Zenoh callbacks only hand bytes to an inbox; handlers run in ``spin``. Sensor streams keep the latest
+sample per subscription (a ring of one, latest wins) and are published with congestion control DROP;
+control streams are a FIFO drained in order and published with BLOCK, so goals, plans and taboo
+updates are never lost.
+"""
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import json
-from pathlib import Path
-from typing import Literal
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
 
 import zenoh
-from pydantic import BaseModel, Field
+from zenoh import shm
 
+from schemas import Message, encode
+from schemas.codec import encode_into
+from schemas.keys import HEALTH, Stream, Topic
+from sge.bus.base import Bus, Handler
+from sge.settings import ZenohSettings
 
-class TlsSettings(BaseModel):
-    root_ca_certificate: Path | None = None
-    certificate: Path | None = None  # this end's certificate (listen and connect)
-    private_key: Path | None = None
-    enable_mtls: bool = False
-
-
-class ZenohSettings(BaseModel):
-    """How a service joins the bus. Defaults: a peer on loopback with multicast scouting off."""
-
-    mode: Literal["peer", "client", "router"] = "peer"
-    connect: list[str] = Field(default_factory=list)
-    listen: list[str] = Field(default_factory=list)
-    multicast_scouting: bool = False
-    config_file: Path | None = None  # a zenoh JSON5 file applied first; the fields above override it
-    tls: TlsSettings = TlsSettings()
-    shared_memory: bool = True
-    shm_threshold_bytes: int = 64 * 1024  # messages at least this large are encoded straight into SHM
-    shm_pool_bytes: int = 32 * 1024 * 1024  # this process's SHM pool, created on the first large message
+TransportError = zenoh.ZError  # what opening a session or a query raises
 
 
 def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
@@ -54,3 +51,160 @@ def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
 
 def open_session(settings: ZenohSettings) -> zenoh.Session:
     return zenoh.open(zenoh_config(settings))
+
+
+_QOS = {
+    Stream.SENSOR: dict(congestion_control=zenoh.CongestionControl.DROP, priority=zenoh.Priority.DATA),
+    Stream.CONTROL: dict(
+        congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.INTERACTIVE_HIGH, express=True
+    ),
+}
+
+
+class _Subscription:
+    def __init__(self, topic: Topic, handler: Handler):
+        self.topic, self.handler = topic, handler
+        self.ring: tuple[str, bytes] | None = None
+
+
+class ZenohBus(Bus):
+    def __init__(self, robot: str, settings: ZenohSettings | None = None):
+        super().__init__(robot)
+        self.settings = settings or ZenohSettings()
+        self.session = open_session(self.settings)
+        self._shm: shm.ShmProvider | None = None
+        self._shm_broken = not self.settings.shared_memory
+        self._cv = threading.Condition()
+        self._fifo: deque[Callable[[], None]] = deque()
+        self._ready: deque[_Subscription] = deque()  # ring subscriptions with a sample waiting
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._entities: list = []
+        self._timers: list[tuple[float, int, float, Callable[[], None]]] = []
+        self._seq = itertools.count()
+        self._presence_handlers: list[Callable[[str, bool], None]] = []
+        self._presence_sub = None
+
+    def _post(self, work: Callable[[], None]) -> None:
+        with self._cv:
+            self._fifo.append(work)
+            self._cv.notify()
+
+    def publish(self, topic: Topic, msg: Message, service: str | None = None) -> None:
+        key = self.key(topic, service)
+        pub = self._publishers.get(key)
+        if pub is None:
+            pub = self._publishers[key] = self.session.declare_publisher(key, **_QOS[topic.stream])
+        pub.put(encode_into(msg, self._buffer))
+        self.counters[f"published.{topic.path}"] += 1
+
+    def _buffer(self, size: int) -> bytearray | shm.ZShmMut:
+        """Where a message of ``size`` bytes is encoded: SHM when large and available, else plain bytes."""
+        if size < self.settings.shm_threshold_bytes or self._shm_broken:
+            return bytearray(size)
+        try:
+            if self._shm is None:
+                self._shm = shm.ShmProvider.default_backend(self.settings.shm_pool_bytes)
+            buffer = self._shm.alloc(size, shm.GarbageCollect())
+        except zenoh.ZError:
+            self.counters["shm.alloc_failed"] += 1
+            self._shm_broken = self._shm is None  # no provider at all: stop trying
+            return bytearray(size)
+        self.counters["shm.published"] += 1
+        return buffer
+
+    def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
+        sub = _Subscription(topic, handler)
+
+        def deliver(key: str, payload: bytes) -> None:
+            msg = self._decode(topic, key, payload)
+            if msg is not None:
+                handler(msg)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            key, payload = str(sample.key_expr), sample.payload.to_bytes()
+            if topic.stream is Stream.CONTROL:
+                self._post(lambda: deliver(key, payload))
+                return
+            with self._cv:
+                if sub.ring is None:
+                    self._ready.append(sub)
+                else:
+                    self.counters[f"overwritten.{topic.path}"] += 1
+                sub.ring = (key, payload)
+                self._cv.notify()
+
+        sub.deliver = deliver
+        self._entities.append(self.session.declare_subscriber(self.key(topic, service), on_sample))
+
+    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None) -> None:
+        key = self.key(topic, service)
+        self._entities.append(self.session.declare_queryable(key, lambda q: self._post(lambda: q.reply(key, encode(handler())))))
+
+    def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]:
+        replies = []
+        for reply in self.session.get(self.key(topic, service), timeout=timeout):
+            if reply.ok is not None:
+                msg = self._decode(topic, str(reply.ok.key_expr), reply.ok.payload.to_bytes())
+                if msg is not None:
+                    replies.append(msg)
+        return replies
+
+    def declare_alive(self, service: str) -> None:
+        self._entities.append(self.session.liveliness().declare_token(HEALTH.format(robot=self.robot, service=service)))
+
+    def alive(self, timeout: float = 1.0) -> set[str]:
+        pattern = HEALTH.format(robot=self.robot, service="*")
+        replies = self.session.liveliness().get(pattern, timeout=timeout)
+        return {str(r.ok.key_expr).rsplit("/", 1)[1] for r in replies if r.ok is not None}
+
+    def on_presence(self, handler: Callable[[str, bool], None]) -> None:
+        self._presence_handlers.append(handler)
+        if self._presence_sub is not None:
+            return
+
+        def on_token(sample: zenoh.Sample) -> None:
+            service, up = str(sample.key_expr).rsplit("/", 1)[1], sample.kind == zenoh.SampleKind.PUT
+            self._post(lambda: [h(service, up) for h in self._presence_handlers])
+
+        pattern = HEALTH.format(robot=self.robot, service="*")
+        self._presence_sub = self.session.liveliness().declare_subscriber(pattern, on_token, history=True)
+
+    def timer(self, period: float, callback: Callable[[], None]) -> None:
+        if period <= 0:
+            raise ValueError(f"timer period must be positive, got {period}")
+        heapq.heappush(self._timers, (time.monotonic() + period, next(self._seq), period, callback))
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def _next_work(self, deadline: float) -> Callable[[], None] | None:
+        with self._cv:
+            while not self._fifo and not self._ready:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not self._cv.wait(remaining):
+                    return None
+            if self._fifo:
+                return self._fifo.popleft()
+            sub = self._ready.popleft()
+            key, payload = sub.ring
+            sub.ring = None
+        return lambda: sub.deliver(key, payload)
+
+    def spin(self, should_stop: Callable[[], bool], max_seconds: float | None = None) -> None:
+        end = float("inf") if max_seconds is None else time.monotonic() + max_seconds
+        while not should_stop() and time.monotonic() < end:
+            while self._timers and self._timers[0][0] <= time.monotonic():
+                due, _, period, callback = heapq.heappop(self._timers)
+                heapq.heappush(self._timers, (max(due + period, time.monotonic()), next(self._seq), period, callback))
+                callback()
+            deadline = min(end, self._timers[0][0] if self._timers else end, time.monotonic() + 0.1)
+            work = self._next_work(deadline)
+            if work is not None:
+                work()
+
+    def close(self) -> None:
+        for entity in self._entities + list(self._publishers.values()):
+            entity.undeclare()
+        self._entities.clear()
+        self._publishers.clear()
+        self.session.close()

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sge.launch_config import REPO
+from app.launch_config import REPO
 
 PY = sys.executable
 

@@ -1,27 +1,40 @@
 """docker-compose.yml, the GPU compose file, the Dockerfile and the Zenoh configs, checked without a Docker engine.
 
 The launcher and compose describe the same processes with the same commands: both come from
-sge/services.py through sge/launch_config.py, and these tests fail when the files drift from it.
+app/services.py through app/launch_config.py, and these tests fail when the files drift from it.
 """
 
-import importlib
+import importlib.util
 import re
+from pathlib import Path
 
 import pytest
 import yaml
 import zenoh
 
-from sge import launch_config as lc
-from sge.services import SERVICES
-from sge.settings import ServiceSettings
+from app import launch_config as lc
+from app.services import EXTRAS, ROUTER, SERVICES, spec
 
 COMPOSE = yaml.safe_load((lc.REPO / "docker-compose.yml").read_text())["services"]
 GPU_COMPOSE = yaml.safe_load((lc.REPO / "deploy/docker-compose.gpu.yml").read_text())["services"]
 ALL = [(f"compose:{name}", svc) for name, svc in COMPOSE.items()] + [(f"gpu:{n}", s) for n, s in GPU_COMPOSE.items()]
 
 
+def has_entry_point(module: str) -> bool:
+    """``python -m <module>`` would run something of ours: a package with __main__, or a module with a main guard."""
+    try:
+        found = importlib.util.find_spec(module)
+    except ModuleNotFoundError:
+        return False
+    if found is None or found.origin is None:
+        return False
+    if found.submodule_search_locations is not None:
+        return importlib.util.find_spec(f"{module}.__main__") is not None
+    return 'if __name__ == "__main__":' in Path(found.origin).read_text()
+
+
 def process_of(svc: dict):
-    return lc.spec(svc["labels"]["sge.service"])
+    return spec(svc["labels"]["sge.service"])
 
 
 def container_paths(argv: list[str]) -> list[str]:
@@ -30,15 +43,15 @@ def container_paths(argv: list[str]) -> list[str]:
 
 def test_compose_runs_every_service_of_the_table_and_a_router():
     names = {svc["labels"]["sge.service"] for svc in COMPOSE.values()}
-    assert names == set(SERVICES) | set(lc.EXTRAS)
+    assert names == set(SERVICES) | set(EXTRAS)
     assert set(SERVICES) <= set(COMPOSE)
 
 
 @pytest.mark.parametrize("name,svc", ALL, ids=[n for n, _ in ALL])
 def test_compose_command_is_the_launchers_argv(name, svc):
-    spec = process_of(svc)
-    [native] = [p.argv for p in lc.topology([spec.name]) if p.name == spec.name]
-    assert svc["command"] == lc.to_container(list(native)) == lc.container_command(spec)
+    service = process_of(svc)
+    [native] = [p.argv for p in lc.topology([service.name]) if p.name == service.name]
+    assert svc["command"] == lc.to_container(list(native)) == lc.container_command(service)
 
 
 @pytest.mark.parametrize("name,svc", ALL, ids=[n for n, _ in ALL])
@@ -47,7 +60,7 @@ def test_commands_are_our_entry_points_and_their_files_exist(name, svc):
     assert health[0] == "CMD" and health[1:] == lc.healthcheck_command(process_of(svc))
     for argv in (svc["command"], health[1:]):
         assert argv[:2] == ["python", "-m"]
-        assert lc.has_entry_point(argv[2]), f"{name}: {argv[2]} is not an entry point of this repository"
+        assert has_entry_point(argv[2]), f"{name}: {argv[2]} is not an entry point of this repository"
         for path in container_paths(argv):
             assert lc.to_native_path(path).is_file(), f"{name}: {path} has no file in the repository"
 
@@ -55,8 +68,8 @@ def test_commands_are_our_entry_points_and_their_files_exist(name, svc):
 def test_one_image_core_services_without_profile_and_the_profiles():
     assert {(svc["image"], svc["build"]["dockerfile"]) for svc in COMPOSE.values()} == {("sge:latest", "deploy/Dockerfile")}
     for name, svc in COMPOSE.items():
-        spec = process_of(svc)
-        expected = ["gpu"] if name == "segmentation-gpu" else [spec.profile] if spec.profile else None
+        service = process_of(svc)
+        expected = ["gpu"] if name == "segmentation-gpu" else [service.profile] if service.profile else None
         assert svc.get("profiles") == expected, name
     assert {p for svc in COMPOSE.values() for p in svc.get("profiles", [])} == {"sim", "viz", "gpu", "baseline"}
     gpu = COMPOSE["segmentation-gpu"]["deploy"]["resources"]["reservations"]["devices"][0]
@@ -96,26 +109,13 @@ def expand(value: str) -> str:
     return re.sub(r"\$\{[A-Z_]+:-([^}]*)\}", r"\1", value)
 
 
-def config_class(service) -> type[ServiceSettings]:
-    """The service's settings class, found by its SGE_<SERVICE>_ prefix in <module>.config or the module."""
-    for module_name in (f"{service.module}.config", service.module):
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError:
-            continue
-        for obj in vars(module).values():
-            if isinstance(obj, type) and issubclass(obj, ServiceSettings) and obj.model_config.get("env_prefix") == f"SGE_{service.name.upper()}_":
-                return obj
-    raise AssertionError(f"no settings class with prefix SGE_{service.name.upper()}_ for {service.module}")
-
-
-SERVICE_ENTRIES = [(n, s) for n, s in ALL if process_of(s).name != lc.ROUTER.name]
+SERVICE_ENTRIES = [(n, s) for n, s in ALL if process_of(s).name != ROUTER.name]
 
 
 @pytest.mark.parametrize("name,svc", SERVICE_ENTRIES, ids=[n for n, _ in SERVICE_ENTRIES])
 def test_config_file_is_accepted_natively_and_with_the_compose_environment(name, svc, monkeypatch):
-    spec = process_of(svc)
-    cls, path = config_class(spec), lc.REPO / lc.NATIVE_CONFIG_DIR / f"{spec.name}.yaml"
+    service = process_of(svc)
+    cls, path = service.config_class, lc.REPO / lc.NATIVE_CONFIG_DIR / f"{service.name}.yaml"
     native = cls.load(path)
     assert native.zenoh.mode == "peer" and native.zenoh.connect == [lc.NATIVE_ROUTER_LISTEN]
     assert native.zenoh.listen == ["tcp/127.0.0.1:0"]
@@ -123,7 +123,7 @@ def test_config_file_is_accepted_natively_and_with_the_compose_environment(name,
         monkeypatch.setenv(key, expand(str(value)))
     behind_router = cls.load(path)
     assert behind_router.zenoh.mode == "client" and behind_router.zenoh.listen == []
-    assert behind_router.zenoh.connect == [expand(svc["environment"][f"SGE_{spec.name.upper()}_ZENOH__CONNECT"])[2:-2]]
+    assert behind_router.zenoh.connect == [expand(svc["environment"][f"SGE_{service.name.upper()}_ZENOH__CONNECT"])[2:-2]]
     if name.startswith("gpu:"):
         tls = behind_router.zenoh.tls
         assert tls.enable_mtls and str(tls.root_ca_certificate).startswith("/etc/sge/tls/")

@@ -9,8 +9,8 @@ import threading
 
 import pytest
 
-from sge.launch_config import REPO, ProcessSpec, topology
-from sge.launcher import Launcher, main
+from app.launch_config import REPO, ProcessSpec, topology
+from app.launcher import Launcher, main
 
 from .conftest import PY, free_port, group_members, healthy, loopback_config, process_alive, wait_until
 
@@ -101,7 +101,7 @@ def test_cli_sigterm_stops_every_service(tmp_path, spawn):
     port = free_port()
     for name in ("odometry", "segmentation"):
         loopback_config(tmp_path / f"{name}.yaml", port)
-    argv = [PY, "-m", "sge.launcher", "--services", "odometry,segmentation", "--config-dir", str(tmp_path),
+    argv = [PY, "-m", "app.launcher", "--services", "odometry,segmentation", "--config-dir", str(tmp_path),
             "--router-listen", f"tcp/127.0.0.1:{port}"]  # fmt: skip
     proc = spawn(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO)
     out: queue.Queue[str] = queue.Queue()

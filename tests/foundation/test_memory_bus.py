@@ -4,8 +4,17 @@ import hashlib
 
 import numpy as np
 
-from schemas import Header, LabelImage, PointCloud, Pose, PoseStamped, encode
-from schemas.keys import DIAGNOSTICS, LABELS, LABELS_GT, LIDAR, ODOM, POSE_GT, REGISTERED_SCAN
+from schemas import Header, LabelImage, PointCloud, Pose, PoseStamped, Vector3, WaypointEvent, encode
+from schemas.keys import (
+    DIAGNOSTICS,
+    LABELS,
+    LABELS_GT,
+    LIDAR,
+    ODOM,
+    POSE_GT,
+    REGISTERED_SCAN,
+    WAYPOINT_EVENTS,
+)
 from services.odometry.config import OdometryConfig
 from services.odometry.node import OdometryNode
 from services.segmentation.config import SegmentationConfig
@@ -81,15 +90,32 @@ def test_node_keeps_running_after_a_malformed_message_and_counts_it():
     hub.bus().subscribe(LABELS, out.append)
     key = LABELS_GT.key("robot")
     good = LabelImage(header=Header(seq=5), data=np.ones((2, 3), np.uint8), classes=["x", "y"])
-    hub._queue.append((key, b"\x00garbage that is no message"))
-    hub._queue.append((key, encode(PoseStamped())))  # a valid message of the wrong schema
-    hub._queue.append((key, encode(good)))
-    hub.drain()
+    for payload in (b"\x00garbage that is no message", encode(PoseStamped()), encode(good)):  # PoseStamped: wrong schema
+        hub.publish(key, LABELS_GT, payload)
+        hub.drain()
     assert [m.header.seq for m in out] == [5]
-    assert node.counters["dropped_decode.camera/labels_gt"] == 2
+    assert node.counters["dropped.decode.camera/labels_gt"] == 2
     assert node.counters["received.camera/labels_gt"] == 1
     diagnostics = []
     hub.bus().subscribe(DIAGNOSTICS, diagnostics.append)
     node.publish_diagnostics()
     hub.drain()
-    assert diagnostics[0].counters["dropped_decode.camera/labels_gt"] == 2
+    assert diagnostics[0].counters["dropped.decode.camera/labels_gt"] == 2
+
+
+def test_sensor_streams_keep_the_latest_undelivered_sample_and_control_streams_keep_all():
+    hub = MemoryHub("robot")
+    sender, receiver = hub.bus(), hub.bus()
+    labels, events = [], []
+    receiver.subscribe(LABELS, labels.append)
+    receiver.subscribe(WAYPOINT_EVENTS, events.append)
+    for seq in range(3):
+        sender.publish(LABELS, LabelImage(header=Header(seq=seq), data=np.zeros((1, 1), np.uint8), classes=["x"]))
+        sender.publish(WAYPOINT_EVENTS, WaypointEvent(header=Header(seq=seq), waypoint_id=seq, position=Vector3(), outcome="visited"))
+    hub.drain()
+    assert [m.header.seq for m in labels] == [2]  # latest wins, as on Zenoh
+    assert [m.header.seq for m in events] == [0, 1, 2]
+    assert receiver.counters["overwritten.segmentation/labels"] == 2
+    sender.publish(LABELS, LabelImage(header=Header(seq=3), data=np.zeros((1, 1), np.uint8), classes=["x"]))
+    hub.drain()
+    assert [m.header.seq for m in labels] == [2, 3]  # a delivered sample frees the ring

@@ -16,8 +16,8 @@ def test_monitor_reports_presence_progress_metrics_and_new_drops(caplog):
     sim.declare_alive("sim_bridge")
     sim.publish(PROGRESS, MissionProgress(state="exploring", waypoints=4, visited=1))
     sim.publish(METRICS, SimMetrics(world="campus", explored_volume=12.5, coverage=3.0, distance=7.0))
-    sim.publish(DIAGNOSTICS, Diagnostics(service="sampler", counters={"dropped_decode.camera/rgb": 2}), service="sampler")
-    sim.publish(DIAGNOSTICS, Diagnostics(service="sampler", counters={"dropped_decode.camera/rgb": 2}), service="sampler")
+    sim.publish(DIAGNOSTICS, Diagnostics(service="sampler", counters={"dropped.decode.camera/rgb": 2}), service="sampler")
+    sim.publish(DIAGNOSTICS, Diagnostics(service="sampler", counters={"dropped.decode.camera/rgb": 2}), service="sampler")
     hub.run(max_time=1.5)
     sim.close()
     text = caplog.text

@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 
 from schemas.keys import TOPICS
-from sge.bus.session import ZenohSettings
-from sge.bus.zenoh_bus import ZenohBus
+from sge.bus.session import ZenohBus
+from sge.settings import ZenohSettings
 
 from .conftest import PY, free_port
 from .messages import example

@@ -10,8 +10,8 @@ import pytest
 from schemas import DepthImage, RgbImage
 from schemas.codec import encode, encode_into
 from schemas.keys import DEPTH, RGB
-from sge.bus.session import ZenohSettings
-from sge.bus.zenoh_bus import ZenohBus
+from sge.bus.session import ZenohBus
+from sge.settings import ZenohSettings
 
 from .conftest import PY, free_port
 from .zenoh_shm_peer import large_pair

@@ -13,8 +13,8 @@ from messages import example  # noqa: E402
 from peer_loop import publish_while_parent_is_alive  # noqa: E402
 
 from schemas.keys import TOPICS  # noqa: E402
-from sge.bus.session import ZenohSettings  # noqa: E402
-from sge.bus.zenoh_bus import ZenohBus  # noqa: E402
+from sge.bus.session import ZenohBus  # noqa: E402
+from sge.settings import ZenohSettings  # noqa: E402
 
 
 def main() -> int:

@@ -16,8 +16,8 @@ from peer_loop import publish_while_parent_is_alive  # noqa: E402
 
 from schemas import DepthImage, Header, RgbImage  # noqa: E402
 from schemas.keys import DEPTH, RGB  # noqa: E402
-from sge.bus.session import ZenohSettings  # noqa: E402
-from sge.bus.zenoh_bus import ZenohBus  # noqa: E402
+from sge.bus.session import ZenohBus  # noqa: E402
+from sge.settings import ZenohSettings  # noqa: E402
 
 
 def large_pair(seed: int = 7) -> tuple[RgbImage, DepthImage]:

@@ -77,24 +77,37 @@ def test_resolves_on_removals_and_large_moves_only(tmp_path):
     d.event(3.0, 0, "visited")
     d.event(3.1, 3, "failed")
     assert d.plans[-1].ids.tolist() == [1, 2]
-    assert d.node.counters["removed_visited"] == 1 and d.node.counters["removed_failed"] == 1
+    assert d.node.counters["removed.visited"] == 1 and d.node.counters["removed.failed"] == 1
     d.event(3.2, 99, "visited")
-    assert d.node.counters["event_unknown_id"] == 1
+    assert d.node.counters["dropped.unknown_waypoint"] == 1
     d.send(EXPLORED, ExploredUpdate(header=Header(stamp=4.0), voxel_size=0.5, voxels=np.array([[40, 0, 0]])))
     assert d.plans[-1].ids.tolist() == [2]
     d.send(TABOO, TabooList(header=Header(stamp=5.0), centres=np.array([[30.0, 0, 0]]),
                             half_sizes=np.array([2.0]), expires=np.array([60.0])))
     assert d.plans[-1].ids.tolist() == []  # an empty plan: nothing left to explore
-    assert d.node.counters["removed_taboo"] == 1
+    assert d.node.counters["removed.taboo"] == 1
 
 
 def test_bad_batches_are_counted_not_raised(tmp_path):
     d = Driver(tmp_path)
     d.odom(0.0, 0, 0)
     d.waypoints(1.0, [[1, 0, 0], [2, 0, 0]], utility=np.ones(1, dtype=np.float32))
-    assert d.node.counters["dropped_bad_batch"] == 1
+    assert d.node.counters["dropped.malformed_batch"] == 1
     d.waypoints(1.5, [[1, 0, 0], [np.nan, 0, 0]])
-    assert d.node.counters["rejected_not_finite"] == 1 and d.plans[-1].ids.tolist() == [0]
+    assert d.node.counters["rejected.not_finite"] == 1 and d.plans[-1].ids.tolist() == [0]
+
+
+def test_malformed_taboo_list_is_dropped_and_logged_and_the_planner_goes_on(tmp_path, caplog):
+    d = Driver(tmp_path)
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, [[10, 0, 0], [20, 0, 0]])
+    d.send(TABOO, TabooList(header=Header(stamp=50.0), centres=np.array([[10.0, 0, 0]]),
+                            half_sizes=np.array([2.0, 2.0]), expires=np.array([60.0])))
+    assert d.node.counters["dropped.malformed_taboo"] == 1 and "taboo list lengths differ" in caplog.text
+    assert d.node.planner.now == 1.0 and len(d.node.planner.taboo) == 0  # neither the clock nor the list moved
+    d.send(TABOO, TabooList(header=Header(stamp=51.0), centres=np.array([[10.0, 0, 0]]),
+                            half_sizes=np.array([2.0]), expires=np.array([60.0])))
+    assert d.plans[-1].ids.tolist() == [1] and d.node.counters["removed.taboo"] == 1
 
 
 def test_bound_holds_on_the_bus(tmp_path):
@@ -104,7 +117,7 @@ def test_bound_holds_on_the_bus(tmp_path):
     for k in range(6):
         d.waypoints(float(k + 1), rng.uniform(-30, 30, (5, 3)))
         assert len(d.plans[-1].ids) <= 12
-    assert d.node.counters["dropped_full"] == 30 - 12
+    assert d.node.counters["removed.full"] == 30 - 12
 
 
 def mission_phase_one(d: Driver):

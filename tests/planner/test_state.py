@@ -3,6 +3,7 @@ import os
 import numpy as np
 import pytest
 
+from schemas.regions import TabooRegions
 from services.planner.core import Planner, PlannerParams
 from services.planner.state import load_state, save_state
 
@@ -27,7 +28,33 @@ def test_state_round_trip(tmp_path):
     ]
     assert restored.goals.next_id == 3 and restored.order == planner.order
     assert restored.explored.contains(np.array([[50.2, 50.2, 0.1]])).tolist() == [True]
+    assert restored.explored.keys().tolist() == planner.explored.keys().tolist()
     np.testing.assert_array_equal(restored.goals.matrix.robot(), [1.0, 2.0, 0.0])
+
+
+def test_taboo_list_round_trip_keeps_expired_entries(tmp_path):
+    planner = small_planner([[5, 0, 0], [30, 0, 0]])
+    planner.tick(20.0)
+    planner.update_taboo(TabooRegions([[5.0, 0, 0], [50.0, 0, 0]], [1.0, 2.0], [30.0, 10.0]))
+    save_state(planner, tmp_path / "p.npz")
+    restored = Planner(planner.params)
+    load_state(restored, tmp_path / "p.npz")
+    for name in ("centres", "half_sizes", "expires"):
+        np.testing.assert_array_equal(getattr(restored.taboo, name), getattr(planner.taboo, name))
+    assert restored.now == 20.0 and restored.taboo.contains(np.array([[5.0, 0, 0], [50.0, 0, 0]]), 20.0).tolist() == [True, False]
+
+
+def test_a_state_file_with_a_bad_taboo_list_leaves_the_planner_untouched(tmp_path):
+    path = tmp_path / "p.npz"
+    save_state(small_planner([[5, 0, 0]]), path)
+    with np.load(path) as data:
+        arrays = dict(data)
+    arrays["taboo_half_sizes"] = np.ones(3)
+    np.savez(path, **arrays)
+    restored = Planner(PlannerParams())
+    with pytest.raises(ValueError, match="taboo list lengths differ"):
+        load_state(restored, path)
+    assert len(restored.goals) == 0 and len(restored.explored) == 0
 
 
 def test_a_failed_write_keeps_the_previous_state(tmp_path, monkeypatch):

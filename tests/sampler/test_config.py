@@ -17,6 +17,7 @@ ROLES = Path(__file__).parents[2] / "deploy" / "config" / "sampler_roles.yaml"
 def test_paper_defaults_and_the_simulator_roles():
     c = SamplerConfig()
     assert (c.c_a, c.c_b, c.c_c, c.c_d, c.m) == (3.0, 5.0, 0.2, 8.0, 8)
+    assert c.distance_metric == "opencv_l2"
     by_role = {}
     for name, role in c.roles.items():
         by_role.setdefault(role.role, set()).add(name)
@@ -42,7 +43,8 @@ def test_shorthand_partial_updates_and_rejections():
     assert set(partial.roles) == set(CLASSES)  # the rest of the simulator's table is kept
     favour = SamplerConfig().updated({"roles": {"trail": {"interest": True}}})
     assert favour.roles["trail"].role == "traversable" and favour.roles["trail"].is_interest
-    for bad in ({"c_c": -1.0}, {"c_a": float("nan")}, {"roles": {"ground": "lava"}}, {"m": 0}, {"mode": "greedy"}):
+    for bad in ({"c_c": -1.0}, {"c_a": float("nan")}, {"roles": {"ground": "lava"}}, {"m": 0}, {"mode": "greedy"},
+                {"distance_metric": "euclidean"}):
         with pytest.raises(ValidationError):
             SamplerConfig().updated(bad)
 

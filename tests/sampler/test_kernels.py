@@ -6,7 +6,7 @@ import pytest
 
 from schemas.classes import CLASS_ID, CLASSES
 from services.sampler.config import SamplerConfig
-from services.sampler.utility import distance_to, exp_tables, fixed_point
+from services.sampler.utility import STEPS, distance_to, exp_tables, fixed_point
 
 from .conftest import both_utilities
 
@@ -93,11 +93,16 @@ def test_depth_limits_compare_like_numpy():
     assert ours[1, 1] == 0 and ours[0, 0] > 0
 
 
-def test_fixed_point_keeps_every_distance_below_inf():
-    for size in (1, 480, 640, 1920, 8000):
-        shift, axial, diagonal = fixed_point(size, size)
+@pytest.mark.parametrize("metric", STEPS)
+def test_fixed_point_keeps_every_distance_below_inf(metric):
+    for size in range(1, 20001):
+        shift, axial, diagonal = fixed_point(size, size, metric)
         assert size * int(diagonal) < 2**30 and shift >= 10
-    assert fixed_point(480, 640)[0] == 20
+        assert int(axial) <= int(diagonal) <= 2 * int(axial)  # the kernels' four sweeps need it
+    shift, axial, diagonal = fixed_point(480, 640, metric)
+    assert shift == 20
+    # 20 fraction bits: each step within 2^-21 of its value (sqrt(2): 1482910 / 2^20)
+    assert np.abs(np.array([axial, diagonal]) * 2.0**-shift - STEPS[metric]).max() <= 2.0**-21
 
 
 @pytest.mark.parametrize("c_c", [0.0, 0.2, 5.0])
@@ -114,11 +119,15 @@ def test_exp_tables_give_the_interest_term(c_c):
     assert (product[kept] >= np.finfo(np.float32).tiny).all()
 
 
-def test_distance_to_on_a_single_seed_is_the_chamfer_metric():
-    target = np.zeros((7, 11), bool)
-    target[2, 3] = True
-    d = distance_to(target)
-    dy, dx = np.abs(np.mgrid[:7, :11] - np.array([2, 3])[:, None, None])
-    expected = 0.955 * (np.maximum(dx, dy) - np.minimum(dx, dy)) + 1.3693 * np.minimum(dx, dy)
-    np.testing.assert_allclose(d, expected, rtol=1e-6)
+@pytest.mark.parametrize("metric", STEPS)
+@pytest.mark.parametrize("seeds", [1, 5, 40])
+def test_distance_to_is_the_closed_form_minimised_over_the_seeds(metric, seeds):
+    # From one seed the chamfer distance is a (max - min) + b min of |dx|, |dy|; from several, the least.
+    rng = np.random.default_rng(seeds)
+    target = np.zeros((47, 131), bool)
+    target[rng.integers(0, 47, seeds), rng.integers(0, 131, seeds)] = True
+    a, b = STEPS[metric]
+    dy, dx = (np.abs(g[..., None] - s) for g, s in zip(np.mgrid[:47, :131], np.nonzero(target), strict=True))
+    expected = (a * (np.maximum(dx, dy) - np.minimum(dx, dy)) + b * np.minimum(dx, dy)).min(axis=-1)
+    np.testing.assert_allclose(distance_to(target, metric), expected, rtol=1e-6)
     assert len(CLASSES) > max(OBSTACLES)

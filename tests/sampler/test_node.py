@@ -7,6 +7,7 @@ from schemas import CameraInfo, ConfigUpdate, DepthImage, Header, LabelImage, Od
 from schemas.classes import CLASS_ID, CLASSES
 from schemas.keys import CAMERA_INFO, CANDIDATES, CONFIG, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
 from services.sampler.config import SamplerConfig
+from services.sampler.core import Sampler
 from services.sampler.node import SamplerNode
 from services.sampler.projection import world_to_pixels
 from sge.bus import MemoryHub
@@ -136,6 +137,15 @@ def test_favour_the_trail_changes_the_next_frames_utility():
     assert np.array_equal(heat(plain, 1), heat(plain, 0)) and not np.array_equal(heat(favour, 1), heat(favour, 0))
 
 
+def test_a_distance_metric_update_reaches_the_next_frames_utility():
+    rig, labels = Rig(seed=3), halves(right="rock")
+    rig.configure({"distance_metric": "quasi_euclidean"})
+    rig.frame(1.0, labels=labels)
+    U_default = Sampler(SamplerConfig()).utility_map(labels, np.full((H, W), 5.0, np.float32), list(CLASSES), CAMERA)
+    u, v = rig.candidates[0].pixels.T
+    assert (rig.candidates[0].utility > U_default[v, u]).all()  # longer steps: a smaller penalty near the rock
+
+
 def test_updates_for_other_services_or_invalid_values_change_nothing():
     rig = Rig(baseline_value=0.0)
     rig.configure({"roles": {"ground": "ignore"}}, service="planner")
@@ -165,11 +175,11 @@ def test_same_seed_same_candidates():
 @pytest.mark.parametrize(
     "case, counter",
     [
-        ("size_mismatch", "dropped_size_mismatch"),
-        ("camera_size_mismatch", "dropped_size_mismatch"),
-        ("no_camera_info", "dropped_no_camera_info"),
-        ("stale_pose", "dropped_stale_pose"),
-        ("zero_quaternion", "dropped_bad_pose"),
+        ("size_mismatch", "dropped.size_mismatch"),
+        ("camera_size_mismatch", "dropped.size_mismatch"),
+        ("no_camera_info", "dropped.no_camera_info"),
+        ("stale_pose", "dropped.stale_pose"),
+        ("zero_quaternion", "dropped.bad_pose"),
     ],
 )
 def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case, counter, caplog):
@@ -188,7 +198,7 @@ def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case
         rig.frame(5.0, odom=False)
         rig.send(ODOM, Odometry(header=Header(stamp=6.0), pose=POSE))  # poses moved past the frame
     assert rig.counters[counter] == 1
-    assert f"({counter} #1)" in caplog.text
+    assert f"[{counter} #1]" in caplog.text
     assert rig.candidates == []
     rig.frame(10.0)
     assert [c.header.stamp for c in rig.candidates] == [10.0] and len(rig.candidates[0].points) == 8

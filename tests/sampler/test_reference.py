@@ -30,6 +30,8 @@ CONFIGS = {
                                     "rock": {"role": "obstacle", "c_b": 9.0}, "grass": {"role": "baseline", "value": 2.0}}},
     "interest everywhere": {"c_c": 0.05, "roles": {**SamplerConfig().roles, "ground": {"role": "traversable", "interest": True}}},
     "uniform": {"mode": "uniform"},
+    "steps 1 and sqrt(2)": {"distance_metric": "quasi_euclidean", "c_c": 0.05,
+                            "roles": {**SamplerConfig().roles, "trail": {"role": "traversable", "interest": True}}},
 }
 
 
@@ -75,11 +77,13 @@ def test_ours_equals_the_reference_when_traversable_pixels_fill_only_part_of_the
     np.testing.assert_allclose(ours, ref, rtol=1e-5, atol=1e-4)
 
 
-def test_fixed_point_chamfer_equals_dijkstra_on_the_same_step_costs():
+@pytest.mark.parametrize("metric", reference.STEPS)
+def test_fixed_point_chamfer_equals_dijkstra_on_the_same_step_costs(metric):
     rng = np.random.default_rng(5)
     for density in (0.0005, 0.01, 0.3):
         target = rng.random((90, 120)) < density
-        # 20 fraction bits: the steps are within 5e-7 of 0.955 and 1.3693.
-        np.testing.assert_allclose(distance_to(target), reference.distance_to(target), rtol=1e-6, atol=1e-6)
-    assert np.isinf(reference.distance_to(np.zeros((3, 3), bool))).all()
-    assert np.isinf(distance_to(np.zeros((3, 3), bool))).all()
+        # 20 fraction bits: the steps are within 5e-7 of their values.
+        ref = reference.distance_to(target, reference.STEPS[metric])
+        np.testing.assert_allclose(distance_to(target, metric), ref, rtol=1e-6, atol=1e-6)
+    assert np.isinf(reference.distance_to(np.zeros((3, 3), bool), reference.STEPS[metric])).all()
+    assert np.isinf(distance_to(np.zeros((3, 3), bool), metric)).all()

@@ -7,7 +7,7 @@ import pytest
 
 from services.sampler import kernels
 from services.sampler.core import _draw
-from services.sampler.utility import fixed_point
+from services.sampler.utility import STEPS, fixed_point
 
 INF = int(kernels.INF)
 
@@ -36,7 +36,7 @@ def two_pass(seeds: np.ndarray, axial: int, diagonal: int) -> np.ndarray:
 @pytest.mark.parametrize("length", [1, 2, 7, 64, 641])
 def test_interleaved_scans_equal_one_scan_per_row_also_for_repeated_rows(length):
     rng = np.random.default_rng(length)
-    axial = int(fixed_point(480, 640)[1])
+    axial = int(fixed_point(480, 640, "opencv_l2")[1])
     rows = rng.integers(0, 50 * axial, (3, length)).astype(np.int32)
     rows[1, rng.random(length) < 0.8] = INF  # mostly far
     rows[2] = INF  # nothing in reach: stays INF, never overflows
@@ -53,11 +53,12 @@ def test_interleaved_scans_equal_one_scan_per_row_also_for_repeated_rows(length)
 
 @pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1), (5, 6), (23, 17)])
 @pytest.mark.parametrize("density", [0.0, 0.02, 0.3])
-def test_four_sweeps_give_the_two_pass_transform_exactly(shape, density):
+@pytest.mark.parametrize("metric", STEPS)
+def test_four_sweeps_give_the_two_pass_transform_exactly(shape, density, metric):
     rng = np.random.default_rng(int(density * 100) + shape[0])
     labels = (rng.random(shape) < density).astype(np.uint8)
     labels[rng.integers(0, shape[0]), rng.integers(0, shape[1])] |= density > 0
-    _, axial, diagonal = fixed_point(*shape)
+    _, axial, diagonal = fixed_point(*shape, metric)
     d = np.empty((shape[0] + 2, shape[1] + 2), np.int32)
     kernels.chamfer(d, labels, np.ones(1, np.uint8), axial, diagonal)
     expected = two_pass(labels > 0, int(axial), int(diagonal))
@@ -68,7 +69,8 @@ def test_four_sweeps_give_the_two_pass_transform_exactly(shape, density):
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_sweeps_on_the_drive_rows_only_give_the_full_transform_there(seed):
+@pytest.mark.parametrize("metric", STEPS)
+def test_sweeps_on_the_drive_rows_only_give_the_full_transform_there(seed, metric):
     # Random drive spans (some rows without), the first drive row below the class's first row or
     # above it, two labels of one class: the penalty there is the one of the full transform.
     rng = np.random.default_rng(seed)
@@ -80,7 +82,7 @@ def test_sweeps_on_the_drive_rows_only_give_the_full_transform_there(seed):
     spans = np.sort(rng.integers(0, w, (h, 2)), axis=1)
     spans[rng.random(h) < 0.3] = (w, -1)
     spans[:drive_top] = (w, -1)
-    shift, axial, diagonal = fixed_point(h, w)
+    shift, axial, diagonal = fixed_point(h, w, metric)
     ids = np.array([3, 7], np.uint8)
     first = np.full(256, -1, np.int64)
     kernels.first_rows(labels, ids, first)

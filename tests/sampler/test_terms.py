@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from schemas.classes import CLASS_ID, CLASSES
 from services.sampler.config import SamplerConfig
 from services.sampler.core import Sampler
 
@@ -46,6 +47,21 @@ def test_one_obstacle_pixel_penalises_by_c_b_over_distance_squared(check):
     knight = labels_of(["rock ground ground", "ground ground ground"])
     check(knight, 10.0, cfg(c_a=0), [[0, 80 - 5 / A**2, 80 - 5 / (2 * A) ** 2],
                                      [80 - 5 / A**2, 80 - 5 / B**2, 80 - 5 / (A + B) ** 2]])
+
+
+def test_the_distance_metric_setting_reaches_the_utility(check):
+    # The same rock and sign, hand-worked with the steps of each metric: 1 and sqrt(2) are the longer,
+    # so the rock's penalty and the sign's reward both shrink.
+    knight = labels_of(["rock ground ground", "ground ground ground"])
+    quasi = cfg(c_a=0, distance_metric="quasi_euclidean")
+    expected = [[0, 80 - 5, 80 - 5 / 2**2], [80 - 5, 80 - 5 / 2, 80 - 5 / (1 + math.sqrt(2)) ** 2]]
+    ours = check(knight, 10.0, quasi, expected)
+    default = Sampler(cfg(c_a=0)).utility_map(knight, np.full(knight.shape, 10.0, np.float32), list(CLASSES),
+                                              camera_for(knight))
+    assert (ours[knight != CLASS_ID["rock"]] > default[knight != CLASS_ID["rock"]]).all()
+    row = labels_of(["sign ground ground ground"])
+    ours = check(row, 10.0, quasi, [[0] + [80 + math.exp(1 - 0.2 * n) for n in (1, 2, 3)]])
+    assert (ours[0, 1:] < np.array([80 + math.exp(1 - 0.2 * n * A) for n in (1, 2, 3)])).all()
 
 
 def test_two_obstacle_classes_each_with_its_own_c_b_add_up(check):

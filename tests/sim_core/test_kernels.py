@@ -51,7 +51,7 @@ def test_height_grid_insert_and_ground_match_the_numpy_path():
         points = np.column_stack([rng.uniform(-7, 7, (3000, 2)), rng.uniform(-1, 3, 3000)])
         grid.add(points, 0.5)
         zmin, zmax = np.full((grid.n, grid.n), np.inf, np.float32), np.full((grid.n, grid.n), -np.inf, np.float32)
-        p = points[points[:, 2] <= 0.5 + grid.s.overhang_clearance]
+        p = points[points[:, 2] <= 0.5 + grid.settings.overhang_clearance]
         cells = grid.to_index(p[:, :2])
         keep = grid.inside(cells)
         np.minimum.at(zmin, (cells[keep, 0], cells[keep, 1]), p[keep, 2].astype(np.float32))
@@ -60,7 +60,7 @@ def test_height_grid_insert_and_ground_match_the_numpy_path():
         np.testing.assert_array_equal(grid.zmax, zmax)
         ground = minimum_filter(zmin, size=window, mode="constant", cval=np.inf)
         with np.errstate(invalid="ignore"):
-            tall = np.isfinite(zmax) & (zmax - ground > grid.s.obstacle_height)
+            tall = np.isfinite(zmax) & (zmax - ground > grid.settings.obstacle_height)
         np.testing.assert_array_equal(grid.obstacles(), tall)
 
 

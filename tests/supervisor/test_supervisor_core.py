@@ -35,10 +35,10 @@ def test_first_plan_sends_its_head_and_later_plans_do_not_interrupt():
     sup.observe_plan(plan([10, 0, 0], [20, 0, 0]))
     goals = sup.take().goals
     assert [(g.goal_id, g.position.x, g.kind) for g in goals] == [(1, 10.0, "explore")]
-    assert sup.state is State.NAVIGATING and sup.target.waypoint_id == 1
-    assert sup.active.t_planned == pytest.approx(10.0)  # 10 m at 1 m/s
+    assert sup.mission.state is State.NAVIGATING and sup.mission.target.waypoint_id == 1
+    assert sup.mission.active.t_planned == pytest.approx(10.0)  # 10 m at 1 m/s
     sup.observe_plan(plan([5, 5, 0], ids=[9]))
-    assert sup.take().goals == [] and sup.target.waypoint_id == 1
+    assert sup.take().goals == [] and sup.mission.target.waypoint_id == 1
 
 
 def test_goal_within_tau_is_visited_and_the_next_head_is_sent():
@@ -49,7 +49,7 @@ def test_goal_within_tau_is_visited_and_the_next_head_is_sent():
     out = sup.take()
     assert [(e.waypoint_id, e.outcome) for e in out.events] == [(1, "visited")]
     assert [(g.goal_id, g.position.y) for g in out.goals] == [(2, 10.0)]  # plan still lists 1: skipped
-    assert sup.visited == 1 and sup.state is State.NAVIGATING
+    assert sup.mission.visited == 1 and sup.mission.state is State.NAVIGATING
 
 
 def test_nav_reached_status_counts_as_visited():
@@ -58,7 +58,7 @@ def test_nav_reached_status_counts_as_visited():
     sup.take()
     sup.observe_nav_status(status(1, "reached", 4.0))
     assert [(e.waypoint_id, e.outcome) for e in sup.take().events] == [(1, "visited")]
-    assert sup.state is State.WAITING
+    assert sup.mission.state is State.WAITING
 
 
 def test_goal_expires_past_150_percent_of_the_estimate_and_becomes_taboo():
@@ -66,13 +66,13 @@ def test_goal_expires_past_150_percent_of_the_estimate_and_becomes_taboo():
     sup.observe_plan(plan([20, 0, 0]))
     sup.take()
     drive(sup, [0, 0, 0], [15, 0, 0], 0.0, 30.0)  # estimate 20 s, budget 30 s: not yet expired
-    assert sup.state is State.NAVIGATING and sup.take().events == []
+    assert sup.mission.state is State.NAVIGATING and sup.take().events == []
     sup.observe_odom(30.1, np.array([15.0, 0.0, 0.0]))
     out = sup.take()
     assert [(e.waypoint_id, e.outcome) for e in out.events] == [(1, "failed")]
     assert [(g.goal_id, g.cancel) for g in out.goals] == [(1, True)]
-    assert out.taboo_changed and len(sup.taboo) == 1
-    entry = sup.taboo.entries[0]
+    assert out.taboo_changed and len(sup.mission.taboo) == 1
+    entry = sup.mission.taboo.entries[0]
     assert entry.centre == (20.0, 0.0, 0.0) and entry.half_size == pytest.approx(2.0)
     assert entry.expires == pytest.approx(30.1 + (20.0 - 5.0) ** 2)  # c (t_planned - t'_planned)^2
 
@@ -81,11 +81,11 @@ def test_nav_path_length_replaces_the_euclidean_estimate_and_remaining_distance_
     sup = make(taboo_c=0.5)
     sup.observe_plan(plan([10, 0, 0]))
     sup.observe_nav_status(status(1, "active", 0.5, path_length=30.0, distance_remaining=30.0))
-    assert sup.active.t_planned == pytest.approx(30.0)
+    assert sup.mission.active.t_planned == pytest.approx(30.0)
     sup.observe_nav_status(status(1, "active", 44.0, path_length=12.0, distance_remaining=6.0))
-    assert sup.active.t_planned == pytest.approx(30.0)  # the planned length is the one at the start
+    assert sup.mission.active.t_planned == pytest.approx(30.0)  # the planned length is the one at the start
     sup.observe_nav_status(status(1, "active", 45.1))
-    assert sup.taboo.entries[0].expires == pytest.approx(45.1 + 0.5 * (30.0 - 6.0) ** 2)
+    assert sup.mission.taboo.entries[0].expires == pytest.approx(45.1 + 0.5 * (30.0 - 6.0) ** 2)
 
 
 def test_nav_failure_becomes_taboo_with_the_minimum_duration():
@@ -94,11 +94,11 @@ def test_nav_failure_becomes_taboo_with_the_minimum_duration():
     sup.observe_nav_status(status(1, "failed", 2.0))
     out = sup.take()
     assert [e.outcome for e in out.events] == ["failed"]
-    assert sup.taboo.entries[0].expires == pytest.approx(32.0)  # (8 - 8)^2 = 0: floored
+    assert sup.mission.taboo.entries[0].expires == pytest.approx(32.0)  # (8 - 8)^2 = 0: floored
     sup.observe_odom(31.9, np.zeros(3))
-    assert len(sup.taboo) == 1 and not sup.take().taboo_changed
+    assert len(sup.mission.taboo) == 1 and not sup.take().taboo_changed
     sup.observe_odom(32.0, np.zeros(3))
-    assert len(sup.taboo) == 0 and sup.take().taboo_changed
+    assert len(sup.mission.taboo) == 0 and sup.take().taboo_changed
 
 
 def test_taboo_can_be_switched_off():
@@ -106,7 +106,7 @@ def test_taboo_can_be_switched_off():
     sup.observe_plan(plan([8, 0, 0]))
     sup.observe_nav_status(status(1, "failed", 2.0))
     out = sup.take()
-    assert [e.outcome for e in out.events] == ["failed"] and len(sup.taboo) == 0 and not out.taboo_changed
+    assert [e.outcome for e in out.events] == ["failed"] and len(sup.mission.taboo) == 0 and not out.taboo_changed
 
 
 def explored_line(length=30.0):
@@ -120,20 +120,20 @@ def explored_line(length=30.0):
 
 def test_relocation_beyond_20_m_drives_the_graph_node_by_node_then_the_goal():
     sup = explored_line()
-    now = sup.now
+    now = sup.mission.now
     sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))  # 31 m away, near the first node
     goals = sup.take().goals
-    assert sup.state is State.RELOCATING and sup.relocations == 1
+    assert sup.mission.state is State.RELOCATING and sup.mission.relocations == 1
     assert [g.kind for g in goals] == ["relocate"]
     visited_nodes = [goals[0].position.x]
     for _ in range(40):
-        if sup.state is not State.RELOCATING:
+        if sup.mission.state is not State.RELOCATING:
             break
         sup.observe_plan(plan([5.0, 5.0, 0.0], ids=[102]))  # exploration is paused meanwhile
         now += 2.0
-        sup.observe_nav_status(status(sup.active.goal_id, "reached", now))
+        sup.observe_nav_status(status(sup.mission.active.goal_id, "reached", now))
         visited_nodes += [g.position.x for g in sup.take().goals]
-    assert sup.state is State.NAVIGATING and sup.active.kind == "explore" and sup.target.waypoint_id == 101
+    assert sup.mission.state is State.NAVIGATING and sup.mission.active.kind == "explore" and sup.mission.target.waypoint_id == 101
     assert visited_nodes[-1] == -1.0  # the goal itself, after the nodes
     assert visited_nodes[-2] == pytest.approx(0.0)  # v_g: the node nearest the goal
     assert np.all(np.diff(visited_nodes[:-1]) < 0)  # back along the line
@@ -142,47 +142,47 @@ def test_relocation_beyond_20_m_drives_the_graph_node_by_node_then_the_goal():
 def test_no_relocation_within_20_m():
     sup = explored_line()
     sup.observe_plan(plan([11.0, 0.0, 0.0], ids=[101]))  # 19 m away
-    assert sup.state is State.NAVIGATING and [g.kind for g in sup.take().goals] == ["explore"]
-    assert sup.relocations == 0
+    assert sup.mission.state is State.NAVIGATING and [g.kind for g in sup.take().goals] == ["explore"]
+    assert sup.mission.relocations == 0
 
 
 def test_no_relocation_when_start_and_goal_share_the_nearest_node():
     sup = explored_line()
     sup.observe_plan(plan([30.0, 25.0, 0.0], ids=[101]))  # far, but the last node is nearest to both
-    assert sup.state is State.NAVIGATING and sup.relocations == 0
+    assert sup.mission.state is State.NAVIGATING and sup.mission.relocations == 0
 
 
 def test_relocation_can_be_switched_off():
     sup = explored_line()
     sup.reconfigure(SupervisorConfig(relocation_enabled=False))
     sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))
-    assert sup.state is State.NAVIGATING and sup.relocations == 0
+    assert sup.mission.state is State.NAVIGATING and sup.mission.relocations == 0
 
 
 def test_failed_relocation_leg_goes_straight_to_the_goal():
     sup = explored_line()
     sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))
-    sup.observe_nav_status(status(sup.active.goal_id, "failed", sup.now + 1))
-    assert sup.state is State.NAVIGATING and sup.active.kind == "explore"
-    assert sup.counters["relocations_aborted"] == 1 and sup.failed == 0
+    sup.observe_nav_status(status(sup.mission.active.goal_id, "failed", sup.mission.now + 1))
+    assert sup.mission.state is State.NAVIGATING and sup.mission.active.kind == "explore"
+    assert sup.counters["relocations_aborted"] == 1 and sup.mission.failed == 0
 
 
 def test_completion_after_idle_time_with_an_empty_plan():
     sup = make(completion_idle_s=20.0, revisit_spacing=0.0)
     sup.observe_plan(plan())
     sup.observe_odom(100.0, np.zeros(3))
-    assert sup.state is State.STARTING  # the mission has not started: never complete
+    assert sup.mission.state is State.STARTING  # the mission has not started: never complete
     sup.observe_plan(plan([3, 0, 0]))
     sup.observe_nav_status(status(1, "reached", 101.0))
     sup.observe_plan(plan())
-    assert sup.state is State.WAITING
+    assert sup.mission.state is State.WAITING
     sup.observe_odom(120.9, np.zeros(3))
-    assert sup.state is State.WAITING and not sup.progress().complete
+    assert sup.mission.state is State.WAITING and not sup.mission.progress().complete
     sup.observe_odom(121.0, np.zeros(3))
-    progress = sup.progress()
+    progress = sup.mission.progress()
     assert progress.complete and progress.state == "complete" and "no valid waypoint" in progress.reason
     sup.observe_plan(plan([0, 6, 0], ids=[7]))  # a new valid waypoint resumes the mission
-    assert sup.state is State.NAVIGATING and not sup.progress().complete
+    assert sup.mission.state is State.NAVIGATING and not sup.mission.progress().complete
 
 
 def idle_after_a_visit(**config):
@@ -199,49 +199,49 @@ def test_look_around_turns_in_quarters_before_completion():
     t, headings = 1.0, []
     for _ in range(3):
         t += 2.0
-        sup.observe_odom(t, np.zeros(3), yaw=sup.heading)
-        assert sup.state is State.LOOKING and sup.active.kind == "look"
-        assert sup.take().goals[-1].yaw == pytest.approx(sup.active.yaw)
-        headings.append(sup.active.yaw)
+        sup.observe_odom(t, np.zeros(3), yaw=sup.mission.heading)
+        assert sup.mission.state is State.LOOKING and sup.mission.active.kind == "look"
+        assert sup.take().goals[-1].yaw == pytest.approx(sup.mission.active.yaw)
+        headings.append(sup.mission.active.yaw)
         t += 1.0
-        sup.observe_odom(t, np.zeros(3), yaw=sup.active.yaw)  # the turn is done: the nav reports reached
-        sup.observe_nav_status(status(sup.active.goal_id, "reached", t))
-        assert sup.state is State.WAITING
+        sup.observe_odom(t, np.zeros(3), yaw=sup.mission.active.yaw)  # the turn is done: the nav reports reached
+        sup.observe_nav_status(status(sup.mission.active.goal_id, "reached", t))
+        assert sup.mission.state is State.WAITING
     assert np.allclose(np.unwrap(headings), [np.pi / 2, np.pi, 3 * np.pi / 2])
-    assert sup.visited == 1 and sup.failed == 0 and len(sup.taboo) == 0  # a look is not a waypoint
-    sup.observe_odom(t + 19.9, np.zeros(3), yaw=sup.heading)
-    assert sup.state is State.WAITING
-    sup.observe_odom(t + 20.0, np.zeros(3), yaw=sup.heading)
-    assert sup.state is State.COMPLETE
+    assert sup.mission.visited == 1 and sup.mission.failed == 0 and len(sup.mission.taboo) == 0  # a look is not a waypoint
+    sup.observe_odom(t + 19.9, np.zeros(3), yaw=sup.mission.heading)
+    assert sup.mission.state is State.WAITING
+    sup.observe_odom(t + 20.0, np.zeros(3), yaw=sup.mission.heading)
+    assert sup.mission.state is State.COMPLETE
 
 
 def test_a_waypoint_seen_while_looking_is_driven_to_after_the_turn():
     sup = idle_after_a_visit(look_around_after_s=2.0)
     sup.observe_odom(3.0, np.zeros(3), yaw=0.0)
-    assert sup.state is State.LOOKING
+    assert sup.mission.state is State.LOOKING
     sup.observe_plan(plan([0, 5, 0], ids=[9]))
-    assert sup.state is State.LOOKING  # the turn is not interrupted
-    sup.observe_nav_status(status(sup.active.goal_id, "reached", 4.0))
-    assert sup.state is State.NAVIGATING and sup.target.waypoint_id == 9 and sup.looks == 0
+    assert sup.mission.state is State.LOOKING  # the turn is not interrupted
+    sup.observe_nav_status(status(sup.mission.active.goal_id, "reached", 4.0))
+    assert sup.mission.state is State.NAVIGATING and sup.mission.target.waypoint_id == 9 and sup.mission.looks == 0
 
 
 def test_an_expired_look_is_cancelled_and_counts_as_a_turn():
     sup = idle_after_a_visit(look_around_after_s=2.0, min_traverse_s=4.0)
     sup.observe_odom(3.0, np.zeros(3), yaw=0.0)
-    goal_id = sup.active.goal_id
+    goal_id = sup.mission.active.goal_id
     sup.take()
     sup.observe_odom(9.1, np.zeros(3), yaw=0.0)  # past 150 % of 4 s
     cancel = sup.take().goals[-1]
-    assert cancel.cancel and cancel.goal_id == goal_id and sup.looks == 1 and sup.failed == 0
+    assert cancel.cancel and cancel.goal_id == goal_id and sup.mission.looks == 1 and sup.mission.failed == 0
 
 
 def look_around(sup, t):
     """Play the nav stack through a whole look around; returns the time after it."""
-    while sup.state in (State.WAITING, State.LOOKING) and sup.looks < sup.config.look_around_turns:
+    while sup.mission.state in (State.WAITING, State.LOOKING) and sup.mission.looks < sup.config.look_around_turns:
         t += 2.0
-        sup.observe_odom(t, sup.robot, yaw=sup.heading)
-        if sup.state is State.LOOKING:
-            sup.observe_nav_status(status(sup.active.goal_id, "reached", t + 1.0))
+        sup.observe_odom(t, sup.mission.robot, yaw=sup.mission.heading)
+        if sup.mission.state is State.LOOKING:
+            sup.observe_nav_status(status(sup.mission.active.goal_id, "reached", t + 1.0))
             t += 1.0
     return t
 
@@ -253,15 +253,15 @@ def test_revisit_drives_the_graph_to_the_nearest_place_not_looked_around_from():
     sup.observe_plan(plan([20.5, 0, 0]))
     sup.observe_nav_status(status(1, "reached", 21.0))
     t = look_around(sup, 21.0)
-    assert sup.looked == [(20.0, 0.0, 0.0)] and sup.state is State.WAITING
+    assert sup.mission.looked == [(20.0, 0.0, 0.0)] and sup.mission.state is State.WAITING
     sup.observe_odom(t + 2.0, np.array([20.0, 0, 0]), yaw=0.0)
-    assert sup.state is State.REVISITING and sup.active.kind == "relocate"
-    legs = [sup.active.position] + sup.relocation_path
-    nodes = sup.graph.positions[:, 0]
+    assert sup.mission.state is State.REVISITING and sup.mission.active.kind == "relocate"
+    legs = [sup.mission.active.position] + sup.mission.relocation_path
+    nodes = sup.mission.graph.positions[:, 0]
     assert legs[-1][0] == nodes[nodes < 14.0].max()  # the first node farther than 6 m back along the graph
     for leg in legs:
-        sup.observe_odom(sup.now + 2.0, np.asarray(leg), yaw=np.pi)
-    assert sup.state is State.WAITING and sup.looks == 0 and len(sup.looked) == 2
+        sup.observe_odom(sup.mission.now + 2.0, np.asarray(leg), yaw=np.pi)
+    assert sup.mission.state is State.WAITING and sup.mission.looks == 0 and len(sup.mission.looked) == 2
     assert sup.counters["revisits"] == 1
 
 
@@ -270,14 +270,14 @@ def test_a_failed_revisit_leg_drops_its_edge_and_marks_the_place_looked_at():
     drive(sup, [0, 0, 0], [20, 0, 0], 0.0, 20.0, steps=41)
     sup.observe_plan(plan([20.5, 0, 0]))
     sup.observe_nav_status(status(1, "reached", 21.0))
-    sup.looked = [(20.0, 0.0, 0.0)]
+    sup.mission.looked = [(20.0, 0.0, 0.0)]
     sup.observe_odom(23.0, np.array([20.0, 0, 0]))
-    assert sup.state is State.REVISITING
-    target, edges = (sup.relocation_path or [sup.active.position])[-1], sup.graph.graph.number_of_edges()
-    sup.observe_nav_status(status(sup.active.goal_id, "failed", 24.0, reason="no path"))
-    assert sup.state is State.WAITING and sup.looked[-1] == target
-    assert sup.graph.graph.number_of_edges() == edges - 1 and sup.counters["graph_edges_dropped"] == 1
-    assert sup.failed == 0 and len(sup.taboo) == 0  # a revisit is not a waypoint
+    assert sup.mission.state is State.REVISITING
+    target, edges = (sup.mission.relocation_path or [sup.mission.active.position])[-1], sup.mission.graph.graph.number_of_edges()
+    sup.observe_nav_status(status(sup.mission.active.goal_id, "failed", 24.0, reason="no path"))
+    assert sup.mission.state is State.WAITING and sup.mission.looked[-1] == target
+    assert sup.mission.graph.graph.number_of_edges() == edges - 1 and sup.counters["graph_edges_dropped"] == 1
+    assert sup.mission.failed == 0 and len(sup.mission.taboo) == 0  # a revisit is not a waypoint
 
 
 def test_a_waypoint_seen_while_revisiting_takes_over():
@@ -286,9 +286,9 @@ def test_a_waypoint_seen_while_revisiting_takes_over():
     sup.observe_plan(plan([20.5, 0, 0]))
     sup.observe_nav_status(status(1, "reached", 21.0))
     sup.observe_odom(23.0, np.array([20.0, 0, 0]))
-    assert sup.state is State.REVISITING
+    assert sup.mission.state is State.REVISITING
     sup.observe_plan(plan([18.0, 3.0, 0.0], ids=[5]))
-    assert sup.state is State.NAVIGATING and sup.active.kind == "explore" and sup.target.waypoint_id == 5
+    assert sup.mission.state is State.NAVIGATING and sup.mission.active.kind == "explore" and sup.mission.target.waypoint_id == 5
 
 
 def test_completion_once_every_traversed_place_was_looked_around_from():
@@ -299,15 +299,15 @@ def test_completion_once_every_traversed_place_was_looked_around_from():
     sup.observe_nav_status(status(1, "reached", 6.0))
     t = look_around(sup, 6.0)
     sup.observe_odom(t + 19.9, np.array([5.0, 0, 0]), yaw=0.0)
-    assert sup.state is State.WAITING
+    assert sup.mission.state is State.WAITING
     sup.observe_odom(t + 20.0, np.array([5.0, 0, 0]), yaw=0.0)
-    assert sup.state is State.COMPLETE
+    assert sup.mission.state is State.COMPLETE
 
 
 def test_no_look_around_when_switched_off():
     sup = idle_after_a_visit(look_around_turns=0, revisit_spacing=0.0, completion_idle_s=20.0)
     sup.observe_odom(21.0, np.zeros(3), yaw=0.0)
-    assert sup.state is State.COMPLETE
+    assert sup.mission.state is State.COMPLETE
 
 
 def test_explored_updates_are_incremental_with_a_periodic_full_set():
@@ -326,10 +326,10 @@ def test_explored_updates_are_incremental_with_a_periodic_full_set():
 def test_no_goal_before_the_robot_position_is_known():
     sup = Supervisor(SupervisorConfig())
     sup.observe_plan(plan([10, 0, 0]))
-    assert sup.state is State.STARTING and sup.counters["plans_before_odometry"] == 1
+    assert sup.mission.state is State.STARTING and sup.counters["plans_before_odometry"] == 1
     sup.observe_odom(0.5, np.zeros(3))
     sup.observe_plan(plan([10, 0, 0]))
-    assert sup.state is State.NAVIGATING
+    assert sup.mission.state is State.NAVIGATING
 
 
 def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
@@ -342,7 +342,7 @@ def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
     with pytest.raises(InvalidInput):
         sup.observe_plan(Plan(ids=np.arange(2), points=np.zeros((1, 3)), source_stamps=np.zeros(2)))
     sup.observe_plan(plan([np.nan, 0, 0], [4, 0, 0], ids=[5, 6]))
-    assert sup.counters["plan_points_invalid"] == 1 and [t.waypoint_id for t in sup.plan] == [6]
+    assert sup.counters["plan_points_invalid"] == 1 and [t.waypoint_id for t in sup.mission.plan] == [6]
     with pytest.raises(ClockWentBack):
-        sup.observe_odom(sup.now - 60.0, np.zeros(3))
-    assert sup.state is State.NAVIGATING and sup.active.goal_id == 1 and sup.visited == sup.failed == 0
+        sup.observe_odom(sup.mission.now - 60.0, np.zeros(3))
+    assert sup.mission.state is State.NAVIGATING and sup.mission.active.goal_id == 1 and sup.mission.visited == sup.mission.failed == 0

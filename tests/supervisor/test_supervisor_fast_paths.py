@@ -60,7 +60,7 @@ def test_voxels_beyond_the_packed_range_are_skipped_and_counted():
     sup = Supervisor(SupervisorConfig(voxel_size=1.0))
     far = np.array([[2.0e6, 0.5, 0.0], [2.0e6 + 0.5, 0.5, 0.0]])
     sup.observe_scan(1.0, far, np.array([2.0e6, 0.0, 0.0]))
-    assert len(sup.explored) == 0 and sup.counters["explored_out_of_range"] == 2
+    assert len(sup.mission.explored) == 0 and sup.counters["explored_out_of_range"] == 2
 
 
 def test_the_state_json_is_the_state_and_survives_a_round_trip():
@@ -79,13 +79,14 @@ def test_the_state_file_text_equals_the_plain_encoding():
     sup = Supervisor(SupervisorConfig())
     sup.observe_odom(1.0, np.zeros(3))
     sup.observe_scan(1.0, np.random.default_rng(1).uniform(-3, 3, (500, 3)), None)
-    assert json.loads(encode_state(*to_state_parts(sup))) == json.loads(json.dumps({"version": 1, **to_state(sup)}))
+    plain = json.dumps({"version": 1, **to_state(sup.mission)})
+    assert json.loads(encode_state(*to_state_parts(sup.mission))) == json.loads(plain)
 
 
 def saved(files, t):
     sup = Supervisor(SupervisorConfig())
     sup.observe_odom(t, np.array([t, 0.0, 0.0]))
-    return sup, to_state_parts(sup)
+    return sup, to_state_parts(sup.mission)
 
 
 def test_recent_saves_extend_the_durable_file_until_it_changes(tmp_path):
@@ -96,7 +97,7 @@ def test_recent_saves_extend_the_durable_file_until_it_changes(tmp_path):
     later, parts = saved(files, 2.0)
     files.save(*parts, durable=False)
     assert state_path(tmp_path).read_text() == durable_text  # a periodic save leaves the durable file alone
-    assert StateFiles(tmp_path).load() == json.loads(json.dumps(to_state(later)))
+    assert StateFiles(tmp_path).load() == json.loads(json.dumps(to_state(later.mission)))
     newest, parts = saved(files, 3.0)
     files.save(*parts, durable=True)  # the recent file now extends an older durable state: not used
     assert StateFiles(tmp_path).load()["now"] == 3.0
@@ -133,6 +134,6 @@ def test_the_node_writes_durably_on_decisions_and_periodically_otherwise(tmp_pat
     assert 4.0 <= recent <= 5.0  # at most persist_period_s behind
     h.bus.close()
     h.start(state_dir=tmp_path)
-    assert h.node.core.now == recent
+    assert h.node.mission.now == recent
     h.plan([5, 0, 0], ids=[1])  # a goal is sent
     assert json.loads(state_path(tmp_path).read_text())["goal_counter"] == 1

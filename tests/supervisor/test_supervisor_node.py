@@ -1,4 +1,5 @@
 import json
+import logging
 
 import numpy as np
 
@@ -84,8 +85,8 @@ def test_node_drives_goals_reports_events_taboo_explored_graph_and_progress():
     assert [e.outcome for e in h.got["events"]] == ["visited", "failed"]
     assert h.got["goals"][-1].cancel and h.got["goals"][-1].goal_id == 2
     assert h.got["taboo"][-1].centres.tolist() == [[30.0, 0.0, 0.0]]
-    assert h.got["explored"][-1].total == len(h.node.core.explored) > 8
-    assert len(h.got["graph"][-1].nodes) == len(h.node.core.graph) >= 4
+    assert h.got["explored"][-1].total == len(h.node.mission.explored) > 8
+    assert len(h.got["graph"][-1].nodes) == len(h.node.mission.graph) >= 4
     last = h.got["progress"][-1]
     assert (last.state, last.visited, last.failed, last.taboo_regions) == ("waiting", 1, 1, 1)
 
@@ -145,13 +146,27 @@ def test_bad_inputs_are_logged_and_counted():
     assert [(g.goal_id, g.cancel) for g in h.got["goals"]] == [(1, False), (1, True), (2, False)]
 
 
+def test_repeated_failures_log_their_1st_and_10th_time_and_stale_goals_only_at_debug(caplog):
+    h = Harness()
+    h.odom(0.0, 0.0)
+    h.plan([5, 0, 0], ids=[1])
+    h.status(1, "failed", 0.5)
+    with caplog.at_level(logging.DEBUG, logger="sge.supervisor"):
+        for k in range(12):
+            h.send(ODOM, Odometry(header=Header(stamp=1.0 + k), pose=Pose.planar(float("nan"), 0.0)))
+            h.status(1, "failed", 1.0 + k)
+    assert h.node.counters["dropped.odom.invalid_input"] == h.node.counters["dropped.nav_status.stale_goal"] == 12
+    logged = [(r.levelno, r.getMessage().split(":")[0]) for r in caplog.records if "dropped" in r.getMessage()]
+    assert logged == [(logging.WARNING, "dropped odom"), (logging.DEBUG, "dropped nav_status")] * 2
+
+
 def test_clock_going_back_starts_a_new_mission():
     h = Harness()
     h.odom(100.0, 0.0)
     h.plan([5, 0, 0], ids=[1])
     h.odom(0.0, 0.0)  # the simulator restarted
     assert h.node.counters["missions_reset"] == 1
-    assert h.node.core.goal_counter == 0 and h.node.core.now == 0.0
+    assert h.node.mission.goal_counter == 0 and h.node.mission.now == 0.0
 
 
 def run_mission_until_restart(h):
@@ -164,22 +179,22 @@ def run_mission_until_restart(h):
     h.plan([28, 4, 0], ids=[2])
     h.status(2, "failed", 31.0)
     h.plan([-2, 2, 0], [40, 0, 0], ids=[3, 4])
-    assert h.node.core.state == "relocating"
-    h.status(h.node.core.active.goal_id, "reached", 33.0)
+    assert h.node.mission.state == "relocating"
+    h.status(h.node.mission.active.goal_id, "reached", 33.0)
     h.odom(34.5, 28.0)  # a last message more than persist_period_s later flushes throttled state
 
 
 def test_restarted_supervisor_resumes_with_identical_state(tmp_path):
     h = Harness(state_dir=tmp_path)
     run_mission_until_restart(h)
-    before = to_state(h.node.core)
+    before = to_state(h.node.mission)
     assert before["visited"] == 1 and before["failed"] == 1 and len(before["taboo"]) == 1
     assert json.loads(state_path(tmp_path).read_text())["goal_counter"] == before["goal_counter"]
-    active = h.node.core.active.goal_id
+    active = h.node.mission.active.goal_id
     h.bus.close()  # killed: its subscriptions vanish
     goals_before = len(h.got["goals"])
     h.start(state_dir=tmp_path)
-    assert to_state(h.node.core) == before
+    assert to_state(h.node.mission) == before
     resent = h.got["goals"][goals_before:]
     assert [(g.goal_id, g.kind) for g in resent] == [(active, "relocate")]  # the nav stack gets it again
     assert h.got["taboo"][-1].centres.tolist() == [[28.0, 4.0, 0.0]]
@@ -193,7 +208,7 @@ def test_restarted_supervisor_resumes_with_identical_state(tmp_path):
 def test_corrupt_state_starts_a_new_mission(tmp_path):
     state_path(tmp_path).write_text("{not json")
     h = Harness(state_dir=tmp_path)
-    assert h.node.counters["state_corrupt"] == 1 and h.node.core.goal_counter == 0
+    assert h.node.counters["state_corrupt"] == 1 and h.node.mission.goal_counter == 0
     h.odom(0.0, 0.0)
     h.plan([5, 0, 0], ids=[1])
     assert json.loads(state_path(tmp_path).read_text())["goal_counter"] == 1
@@ -208,4 +223,4 @@ def test_a_clean_stop_writes_the_latest_state(tmp_path):
     h.node.close()
     saved = json.loads(state_path(tmp_path).read_text())
     saved.pop("version")
-    assert saved == json.loads(json.dumps(to_state(h.node.core)))
+    assert saved == json.loads(json.dumps(to_state(h.node.mission)))

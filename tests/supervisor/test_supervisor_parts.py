@@ -2,9 +2,10 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
 from services.supervisor.explored import ExploredRegion
-from services.supervisor.policy import TRANSITIONS, Event, State
+from services.supervisor.policy import TRANSITIONS, Action, Event, State
 from services.supervisor.relocation import TraversedGraph
 from services.supervisor.taboo import TabooStore, taboo_duration
 
@@ -95,9 +96,10 @@ def test_explored_region_marks_voxels_near_the_robot_only():
     assert len(region) == 2
 
 
-def test_policy_table_names_only_existing_states_events_and_actions():
+def test_policy_table_uses_every_state_event_and_action_and_the_core_runs_each_action():
     assert {s for s, _ in TRANSITIONS} | {t for t, _ in TRANSITIONS.values()} == set(State)
     assert {e for _, e in TRANSITIONS} == set(Event)
-    for _, action in TRANSITIONS.values():
-        assert callable(getattr(Supervisor, f"_{action}"))
+    assert {a for _, a in TRANSITIONS.values()} == set(Action)
+    actions = Supervisor(SupervisorConfig()).actions
+    assert set(actions) == set(Action) and all(callable(run) for run in actions.values())
     assert all(s is not State.STARTING for s, _ in TRANSITIONS.values())  # no way back to "not started"

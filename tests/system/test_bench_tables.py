@@ -2,10 +2,10 @@
 
 from pathlib import Path
 
+from app.mission.config import MissionConfig
+from app.mission.monitor import MissionRecord
+from app.mission.report import volume_at
 from bench.exploration import _job_key, _key, jobs_for, plot_tables, tables_markdown
-from sge.mission.config import MissionConfig
-from sge.mission.monitor import MissionRecord
-from sge.mission.report import volume_at
 
 
 def row(world, planner, seed, volume, at600, budget=1500.0):

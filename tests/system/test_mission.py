@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from sge.mission.config import MissionConfig
-from sge.mission.memory import run_in_memory
-from sge.mission.report import summary
+from app.mission.config import MissionConfig
+from app.mission.memory import run_in_memory
+from app.mission.report import summary
 
 WORLD, SEED, BUDGET = "box", 0, 480.0  # completes in about 375 s (it looks around from places 3 m apart)
 COVERAGE_TOLERANCE = 10.0  # percentage points: Zenoh runs are not bit-identical (wall-clock timing of solves)
@@ -21,7 +21,7 @@ COVERAGE_TOLERANCE = 10.0  # percentage points: Zenoh runs are not bit-identical
 def test_distributed_mission_completes_like_the_in_memory_run(tmp_path: Path) -> None:
     results = tmp_path / "zenoh"
     run = subprocess.run(
-        [sys.executable, "-m", "sge.cli", "run", "--world", WORLD, "--seed", str(SEED), "--budget", str(BUDGET),
+        [sys.executable, "-m", "app.cli", "run", "--world", WORLD, "--seed", str(SEED), "--budget", str(BUDGET),
          "--rtf", "4", "--results", str(results)],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip

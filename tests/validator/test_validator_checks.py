@@ -4,9 +4,9 @@ from pydantic import ValidationError
 from validator_scenes import flat, with_box
 
 from schemas import ExploredUpdate, Header, PointCloud, TabooList, WaypointCandidates
+from services.validator.boundary import Boundary
 from services.validator.config import BoundarySettings, ValidatorConfig
 from services.validator.core import MalformedCandidates, MalformedTaboo, NoRobotPose, Validator
-from services.validator.regions import Boundary, ExploredVoxels, TabooRegions
 
 
 def test_unbounded_accepts_everything():
@@ -43,47 +43,23 @@ def taboo(centres, half_sizes, expires):
     return TabooList(centres=np.array(centres, float), half_sizes=np.array(half_sizes, float), expires=np.array(expires, float))
 
 
-def test_taboo_sphere_cube_intersection():
-    t = TabooRegions()
-    t.replace(taboo([[0, 0, 0]], [2.0], [100.0]))
-    points = np.array(
-        [
-            [0.5, 0.5, 0.0],  # inside the cube
-            [2.9, 0.0, 0.0],  # 0.9 m from a face
-            [3.1, 0.0, 0.0],  # 1.1 m from a face
-            [2.6, 2.6, 0.0],  # 0.85 m from an edge
-            [2.8, 2.8, 0.0],  # 1.13 m from an edge
-            [2.5, 2.5, 2.5],  # 0.87 m from a corner
-            [2.6, 2.6, 2.6],  # 1.04 m from a corner
-        ]
-    )
-    assert t.hits(points, radius=1.0, now=0.0).tolist() == [True, True, False, True, False, True, False]
+def test_taboo_radius_and_explored_z_tolerance_come_from_the_config():
+    v = Validator(ValidatorConfig(traversability={"enabled": False}, taboo_radius=1.0, explored_z_tolerance=0.3))
+    v.set_taboo(taboo([[0, 0, 0]], [2.0], [100.0]))
+    v.add_explored(ExploredUpdate(voxel_size=1.0, voxels=np.array([[10, 0, -1]], dtype=np.int32)))
+    points = [[2.9, 0.0, 0.0], [10.5, 0.5, 0.2], [1.0, 8.0, 0.0]]
+    assert v.validate(candidates(points, stamp=5.0))[1].reasons.tolist() == ["taboo", "explored", ""]
+    v.reconfigure(ValidatorConfig(traversability={"enabled": False}, taboo_radius=0.0, explored_z_tolerance=0.0))
+    assert v.validate(candidates(points, stamp=5.0))[1].reasons.tolist() == ["", "", ""]
+    assert v.validate(candidates([[2.0, 0.0, 0.0]], stamp=100.0))[1].reasons.tolist() == [""]  # expired
 
 
-def test_taboo_expires_in_message_time():
-    t = TabooRegions()
-    t.replace(taboo([[0, 0, 0], [10, 0, 0]], [2.0, 2.0], [50.0, 80.0]))
-    points = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])
-    assert t.hits(points, 1.0, now=49.9).tolist() == [True, True]
-    assert t.hits(points, 1.0, now=50.0).tolist() == [False, True]
-    assert len(t) == 1
-    assert t.hits(points, 1.0, now=80.0).tolist() == [False, False]
-
-
-def test_taboo_list_with_inconsistent_lengths_is_refused():
-    v = Validator(ValidatorConfig())
-    with pytest.raises(MalformedTaboo):
-        v.set_taboo(taboo([[0, 0, 0]], [1.0, 2.0], [5.0]))
-
-
-def test_explored_voxel_lookup_and_full_replacement():
-    e = ExploredVoxels(z_tolerance=0.3)
-    e.apply(ExploredUpdate(voxel_size=1.0, voxels=np.array([[0, 0, 0], [5, 5, -1]], dtype=np.int32)))
-    e.apply(ExploredUpdate(voxel_size=1.0, voxels=np.array([[2, 0, 0]], dtype=np.int32)))
-    points = np.array([[0.5, 0.5, 0.5], [2.2, 0.9, 0.1], [5.5, 5.5, 0.2], [5.5, 5.5, 0.5], [3.5, 0.5, 0.5]])
-    assert e.contains(points).tolist() == [True, True, True, False, False]  # 0.2 is within 0.3 of voxel z=-1
-    e.apply(ExploredUpdate(voxel_size=1.0, voxels=np.array([[3, 0, 0]], dtype=np.int32), full=True))
-    assert e.contains(points).tolist() == [False, False, False, False, True]
+def test_taboo_list_with_inconsistent_lengths_keeps_the_previous_one():
+    v = Validator(ValidatorConfig(traversability={"enabled": False}))
+    v.set_taboo(taboo([[0, 0, 0]], [2.0], [100.0]))
+    with pytest.raises(MalformedTaboo, match="lengths differ"):
+        v.set_taboo(taboo([[5, 5, 0]], [1.0, 2.0], [5.0]))
+    assert v.validate(candidates([[0.0, 0.0, 0.0]]))[1].reasons.tolist() == ["taboo"]
 
 
 def candidates(points, stamp=12.5):

@@ -1,13 +1,11 @@
-"""The fast paths against the plain ones: the lazy classification (cells around the candidates only)
-against the full-grid one on random scenes, the packed explored set against a set of tuples."""
+"""The fast path against the plain one: the lazy classification (cells around the candidates only)
+against the full-grid one on random scenes (the packed explored set: tests/foundation/test_regions.py)."""
 
 import numpy as np
 import pytest
 from validator_scenes import surface, with_box
 
-from schemas import ExploredUpdate
 from services.validator.config import TraversabilitySettings
-from services.validator.regions import ExploredVoxels
 from services.validator.traversability import OK, TraversabilityMap
 
 
@@ -39,11 +37,11 @@ def random_settings(rng: np.random.Generator) -> TraversabilitySettings:
 
 def candidates(rng: np.random.Generator, m: TraversabilityMap, robot: np.ndarray, count: int) -> np.ndarray:
     """Points on observed cells (at and off their height), across the window, at and beyond its edges."""
-    centres = (np.argwhere(np.isfinite(m.zmin)) + m.origin + 0.5) * m.s.cell_size
+    centres = (np.argwhere(np.isfinite(m.zmin)) + m.origin + 0.5) * m.settings.cell_size
     picked = centres[rng.integers(0, len(centres), count)] if len(centres) else np.zeros((0, 2))
     cells = m.cells_of(picked) if len(picked) else np.zeros((0, 2), dtype=np.int64)
     z = m.zmin[cells[:, 0], cells[:, 1]] + rng.choice([0.0, 0.1, 0.5], len(cells))
-    half = m.s.window_size / 2
+    half = m.settings.window_size / 2
     spread = robot[:2] + rng.uniform(-half - 2, half + 2, (count, 2))
     edge = robot[:2] + rng.choice([-1, 1], (count, 2)) * (half + rng.uniform(-0.6, 0.6, (count, 2)))
     others = np.column_stack([np.vstack([spread, edge]), rng.normal(0, 0.3, 2 * count)])
@@ -57,7 +55,7 @@ def test_lazy_classification_equals_the_full_grid(seed):
     robot = np.zeros(3)
     reasons = []
     for _ in range(3):  # the window moves between scans
-        m.insert(random_scene(rng, extent=m.s.window_size / 2 + 2) + np.r_[robot[:2], 0.0], robot)
+        m.insert(random_scene(rng, extent=m.settings.window_size / 2 + 2) + np.r_[robot[:2], 0.0], robot)
         points = candidates(rng, m, robot, 150)
         lazy = m.classify(points)
         assert lazy.tolist() == m.classify_full(points).tolist()
@@ -74,7 +72,7 @@ def test_random_scenes_cover_every_reason():
     for seed in range(12):
         rng = np.random.default_rng(seed)
         m = TraversabilityMap(random_settings(rng))
-        m.insert(random_scene(rng, extent=m.s.window_size / 2 + 2), np.zeros(3))
+        m.insert(random_scene(rng, extent=m.settings.window_size / 2 + 2), np.zeros(3))
         seen |= set(m.classify(candidates(rng, m, np.zeros(3), 150)).tolist())
     assert seen >= {OK, "obstacle", "slope", "off_ground"}
 
@@ -114,21 +112,3 @@ def test_slope_rule_on_a_knife_edge(factor, steep):
     m.insert(cell_centres(lambda x, y: rise * x), np.zeros(3))
     cells = m.cells_of(np.array([[1.125, 0.125]]))
     assert m.near_lazy(cells)[1].tolist() == m.near_full(cells)[1].tolist() == [steep]
-
-
-@pytest.mark.parametrize("seed", range(3))
-def test_explored_lookup_equals_a_set_of_tuples(seed):
-    rng = np.random.default_rng(seed)
-    size, tolerance = float(rng.choice([0.5, 1.0])), 0.3
-    voxels = rng.integers(-6, 6, (300, 3), dtype=np.int32)
-    explored = ExploredVoxels(tolerance)
-    explored.apply(ExploredUpdate(voxel_size=size, voxels=voxels[:200], full=True))
-    explored.apply(ExploredUpdate(voxel_size=size, voxels=voxels[200:]))
-    plain = set(map(tuple, voxels.tolist()))
-    points = rng.uniform(-6 * size, 6 * size, (2000, 3))
-    expected = [
-        any(tuple(np.floor((p + [0.0, 0.0, dz]) / size).astype(np.int64).tolist()) in plain for dz in (0.0, -tolerance, tolerance))
-        for p in points
-    ]
-    assert explored.contains(points).tolist() == expected and len(explored) == len(plain)
-    assert explored.contains(np.array([[1e9, 0.0, 0.0]])).tolist() == [False]  # beyond the packed range

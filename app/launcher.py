@@ -18,9 +18,10 @@ from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 
-from sge import launch_config as topo
-from sge.launch_config import ProcessSpec
-from sge.services import SERVICES
+from app import launch_config as topo
+from app.launch_config import ProcessSpec
+from app.services import ROUTER, SERVICES, spec
+from sge.runtime import StopRequest
 
 Sink = Callable[[str], None]
 
@@ -236,15 +237,11 @@ def main(argv: list[str] | None = None) -> int:
     # By default the SGE topology; a baseline (frontier) replaces part of it and is asked for by name.
     names = args.services.split(",") if args.services else [n for n, s in SERVICES.items() if s.profile != "baseline"]
     try:
-        chosen = [topo.spec(n) for n in names]
+        chosen = [spec(n) for n in names]
     except KeyError as e:
         print(f"sge launch: unknown service {e.args[0]!r}; known: {', '.join(SERVICES)}", file=sys.stderr)
         return 2
-    if not args.services:
-        for s in (s for s in chosen if not topo.has_entry_point(s.module)):
-            print(f"sge launch: skipping {s.name}: {s.module} has no entry point yet", file=sys.stderr)
-        chosen = [s for s in chosen if topo.has_entry_point(s.module)]
-    chosen = [s for s in chosen if s.name != topo.ROUTER.name]  # started anyway unless --no-router
+    chosen = [s for s in chosen if s.name != ROUTER.name]  # started anyway unless --no-router
     missing = [str(p) for s in chosen if not (p := args.config_dir / f"{s.name}.yaml").is_file()]
     if missing:
         print(f"sge launch: missing config file(s): {', '.join(missing)}", file=sys.stderr)
@@ -254,9 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         topo.topology([s.name for s in chosen], args.config_dir, args.zenoh_dir, router),
         restart_limit=args.restart_limit, restart_window_s=args.restart_window,
     )  # fmt: skip
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _frame: stop.set())
+    stop = StopRequest("launch")
     rc = launcher.run(args.max_seconds, should_stop=stop.is_set)
     if launcher.failed:
         tail = "\n".join(f"  {line}" for line in list(launcher.children[launcher.failed].last_lines)[-5:])

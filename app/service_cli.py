@@ -5,7 +5,7 @@ from __future__ import annotations
 import runpy
 import sys
 
-from sge.services import SERVICES
+from app.services import SERVICES
 
 
 def main(argv: list[str]) -> int:

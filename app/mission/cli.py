@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import socket
 import sys
 import time
@@ -12,18 +11,18 @@ from pathlib import Path
 
 import yaml
 
-from sge import launch_config as topo
-from sge.bus.session import ZenohSettings
-from sge.launcher import Launcher
-from sge.mission.config import MissionConfig
-from sge.mission.latency import LatencyProbe
-from sge.mission.live import ProgressView
-from sge.mission.memory import service_classes
-from sge.mission.monitor import Monitor
-from sge.mission.report import write_results
-from sge.mission.variants import ABLATIONS, run_values, services
-from sge.services import SERVICES
-from sge.settings import deep_merge
+from app import launch_config as topo
+from app.launcher import Launcher
+from app.mission.config import MissionConfig
+from app.mission.latency import LatencyProbe
+from app.mission.live import ProgressView
+from app.mission.monitor import Monitor
+from app.mission.report import write_results
+from app.mission.variants import ABLATIONS, run_values
+from app.services import SERVICES, mission_services
+from sge.bus.session import ZenohBus
+from sge.runtime import StopRequest
+from sge.settings import ZenohSettings, deep_merge
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -50,14 +49,14 @@ def free_port() -> int:
 def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
     """One YAML per service: the deploy/config file, this mission's values, and this run's bus and folders."""
     out.mkdir(parents=True, exist_ok=True)
-    for name in services(mission):
+    for name in mission_services(mission.planner):
+        spec = SERVICES[name]
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
         base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
-        config_cls, _ = service_classes(SERVICES[name].module)
-        run = run_values(mission, name, "state_dir" in config_cls.model_fields, mission.results_dir / "state")
+        run = run_values(mission, spec, mission.results_dir / "state")
         run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
         values = deep_merge(base or {}, run)
-        config_cls.load(None, **values)  # fail here, with the reason, rather than in a child process
+        spec.config_class.load(None, **values)  # fail here, with the reason, rather than in a child process
         (out / f"{name}.yaml").write_text(yaml.safe_dump(values, sort_keys=False))
 
 
@@ -78,14 +77,10 @@ def main(argv: list[str]) -> int:
         if args.verbose or line.startswith("[launch]"):
             print(line, file=sys.stderr, flush=True)
 
-    specs = topo.topology(list(services(mission)), out / "config", topo.REPO / topo.NATIVE_ZENOH_DIR, endpoint)
+    specs = topo.topology(list(mission_services(mission.planner)), out / "config", topo.REPO / topo.NATIVE_ZENOH_DIR, endpoint)
     launcher = Launcher(specs, sink=sink)
-    stop = {"signal": None}
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda signum, _f: stop.update(signal=signal.Signals(signum).name))
+    stop = StopRequest("sge run")
     launcher.start()
-
-    from sge.bus.zenoh_bus import ZenohBus
 
     bus = ZenohBus(mission.robot, ZenohSettings(mode="peer", connect=[endpoint], listen=["tcp/127.0.0.1:0"]))
     monitor, probe = Monitor(bus), LatencyProbe(bus)
@@ -102,8 +97,8 @@ def main(argv: list[str]) -> int:
                     reason = "complete: " + monitor.record.progress.reason
                 elif monitor.record.sim_time >= mission.budget_s:
                     reason = f"time budget of {mission.budget_s:.0f} s sim reached"
-                elif stop["signal"]:
-                    reason = f"stopped by {stop['signal']}"
+                elif stop.is_set():
+                    reason = f"stopped by {stop.signal_name}"
                 elif time.monotonic() > wall_limit:
                     reason = "wall-clock limit reached (simulator slower than asked)"
     finally:

@@ -4,11 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sge.mission.config import MissionConfig
+from app.mission.config import MissionConfig
+from app.services import ServiceSpec, mission_services
 from sge.settings import deep_merge
 
-SGE_SERVICES = ("sim_bridge", "odometry", "segmentation", "sampler", "validator", "planner", "supervisor")
-FRONTIER_SERVICES = ("sim_bridge", "odometry", "frontier")
+# What each planner changes on top of the services' defaults (which services run: app.services).
+PLANNERS: dict[str, dict[str, dict]] = {
+    "sge": {},
+    "sge_uniform": {"sampler": {"mode": "uniform"}},
+    "frontier": {"sim_bridge": {"camera_enabled": False}},  # LiDAR alone: skip rendering frames
+}
 
 ABLATIONS: dict[str, dict[str, dict]] = {
     "no_taboo": {"supervisor": {"taboo_enabled": False}},
@@ -18,7 +23,7 @@ ABLATIONS: dict[str, dict[str, dict]] = {
     "no_cd": {"sampler": {"c_d": 0.0}},
     # The trail is the object of interest, with slightly higher c_a and c_c (paper, Table III); grass and
     # vegetation lose their baseline, since in a forest they fill most of the image and their summed
-    # baseline mass outweighs the trail's few pixels (measured: 11.6 % of the path on trail at 0.05).
+    # baseline mass outweighs the trail's few pixels.
     "trail_interest": {"sampler": {"roles": {"trail": {"role": "traversable", "interest": True, "c_a": 4.0}},
                                    "c_c": 0.3, "baseline_value": 0.0}},
 }
@@ -26,15 +31,11 @@ ABLATIONS: dict[str, dict[str, dict]] = {
 
 # Sensor and solver settings per profile. "fast" is what benchmark sweeps run: a 160 x 120 camera and
 # 450 LiDAR columns (a quarter and a half of the rays), so that many missions fit in an hour on two
-# cores. On the in-memory bus the solver budget is deterministic (sge.mission.memory).
+# cores. On the in-memory bus the solver budget is deterministic (app.mission.memory).
 PROFILES: dict[str, dict[str, dict]] = {
     "full": {},
     "fast": {"sim_bridge": {"camera": {"width": 160, "height": 120}, "lidar": {"columns": 450}}},
 }
-
-
-def services(mission: MissionConfig) -> tuple[str, ...]:
-    return FRONTIER_SERVICES if mission.planner == "frontier" else SGE_SERVICES
 
 
 def service_overrides(mission: MissionConfig) -> dict[str, dict]:
@@ -45,21 +46,20 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
         "sampler": {"seed": mission.seed},
     }
     out = deep_merge(out, PROFILES[mission.profile])
-    if mission.planner == "frontier":  # the frontier planner uses LiDAR alone: skip rendering frames
-        out = deep_merge(out, {"sim_bridge": {"camera_enabled": False}})
-    if mission.planner == "sge_uniform":
-        out = deep_merge(out, {"sampler": {"mode": "uniform"}})
+    out = deep_merge(out, PLANNERS[mission.planner])
     for name in mission.ablations:
         out = deep_merge(out, ABLATIONS[name])
     out = deep_merge(out, mission.overrides)
-    return {name: values for name, values in out.items() if name in services(mission)}
+    running = mission_services(mission.planner)
+    return {name: values for name, values in out.items() if name in running}
 
 
-def run_values(mission: MissionConfig, name: str, has_state_dir: bool, state_root: Path) -> dict:
-    """This mission's values for one service plus the run's own: robot name and folders."""
-    values = deep_merge(service_overrides(mission).get(name, {}), {"robot": mission.robot})
-    if has_state_dir:
-        values["state_dir"] = str(state_root / name)
-    if name == "sim_bridge":
+def run_values(mission: MissionConfig, spec: ServiceSpec, state_root: Path | None) -> dict:
+    """This mission's values for one service plus the run's own: robot name and folders
+    (``state_root`` None: a service that keeps state keeps none on disk)."""
+    values = deep_merge(service_overrides(mission).get(spec.name, {}), {"robot": mission.robot})
+    if spec.keeps_state:
+        values["state_dir"] = None if state_root is None else str(state_root / spec.name)
+    if spec.writes_results:
         values["results_dir"] = str(mission.results_dir / "sim")  # beside the mission's own metrics.json
     return values

@@ -14,8 +14,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from sge.mission.config import MissionConfig  # noqa: E402
-from sge.mission.monitor import MissionRecord  # noqa: E402
+from app.mission.config import MissionConfig  # noqa: E402
+from app.mission.monitor import MissionRecord  # noqa: E402
 
 
 def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = None) -> dict:

@@ -8,14 +8,13 @@ the launcher and docker-compose.yml are checked against each other by a test.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sge.services import SERVICES, ServiceSpec
+from app.services import ROUTER, ServiceSpec, spec
 
 REPO = Path(__file__).resolve().parents[1]
 NATIVE_CONFIG_DIR = Path("deploy/config")
@@ -26,9 +25,6 @@ CONTAINER_PYTHON = "python"
 
 ROUTER_PORT = 7447
 NATIVE_ROUTER_LISTEN = f"tcp/127.0.0.1:{ROUTER_PORT}"  # what deploy/config/*.yaml connect to
-ROUTER = ServiceSpec("router", "sge.router")
-MONITOR = ServiceSpec("monitor", "sge.monitor", profile="viz")
-EXTRAS: dict[str, ServiceSpec] = {ROUTER.name: ROUTER, MONITOR.name: MONITOR}  # processes not in SERVICES
 
 
 @dataclass(frozen=True)
@@ -40,10 +36,6 @@ class ProcessSpec:
     env: Mapping[str, str] = field(default_factory=dict)
     cwd: str | None = None
     ready_port: int | None = None  # start the next process only once 127.0.0.1:<port> accepts connections
-
-
-def spec(name: str) -> ServiceSpec:
-    return SERVICES.get(name) or EXTRAS[name]
 
 
 def command(service: ServiceSpec, python: str, config_dir: str, zenoh_dir: str) -> list[str]:
@@ -101,19 +93,6 @@ def client_env(service: ServiceSpec, endpoint: str = f"tcp/router:{ROUTER_PORT}"
     """Behind a router (compose, the GPU box) a service is a Zenoh client of it."""
     prefix = f"SGE_{service.name.upper()}_ZENOH__"
     return {f"{prefix}MODE": "client", f"{prefix}CONNECT": json.dumps([endpoint]), f"{prefix}LISTEN": "[]"}
-
-
-def has_entry_point(module: str) -> bool:
-    """``python -m <module>`` would run something of ours: a package with __main__, or a module with a main guard."""
-    try:
-        found = importlib.util.find_spec(module)
-    except ModuleNotFoundError:
-        return False
-    if found is None or found.origin is None:
-        return False
-    if found.submodule_search_locations is not None:
-        return importlib.util.find_spec(f"{module}.__main__") is not None
-    return 'if __name__ == "__main__":' in Path(found.origin).read_text()
 
 
 def port_of(endpoint: str) -> int:

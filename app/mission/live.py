@@ -8,7 +8,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
-from sge.mission.monitor import MissionRecord
+from app.mission.monitor import MissionRecord
 
 
 def progress_table(record: MissionRecord, title: str) -> Table:

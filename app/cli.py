@@ -6,9 +6,9 @@ import importlib
 import sys
 
 COMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("sge.mission.cli", "run a full exploration mission (all services over Zenoh) and write results"),
-    "launch": ("sge.launcher", "start the service topology as native processes"),
-    "service": ("sge.service_cli", "run one service in this process: sge service sampler [--config ...]"),
+    "run": ("app.mission.cli", "run a full exploration mission (all services over Zenoh) and write results"),
+    "launch": ("app.launcher", "start the service topology as native processes"),
+    "service": ("app.service_cli", "run one service in this process: sge service sampler [--config ...]"),
     "sim": ("sim_bridge.cli", "simulator tools: view, dataset"),
     "sampler": ("services.sampler.cli", "sampler tools: explain a saved frame"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),

@@ -1,31 +1,9 @@
+"""The planner's use of the explored and taboo mirrors (the mirrors themselves: tests/foundation/test_regions.py)."""
+
 import numpy as np
 
-from schemas.voxels import pack, unpack
+from schemas.regions import TabooRegions
 from services.planner.core import Planner, PlannerParams
-from services.planner.regions import ExploredRegion, TabooRegions
-
-
-def test_voxel_keys_round_trip(rng):
-    voxels = rng.integers(-(2**20), 2**20, size=(500, 3))
-    np.testing.assert_array_equal(unpack(pack(voxels)), voxels)
-    assert len(set(pack(voxels).tolist())) == len({tuple(v) for v in voxels.tolist()})
-
-
-def test_explored_membership_and_full_replacement():
-    region = ExploredRegion()
-    region.update(0.5, np.array([[0, 0, 0], [-1, 2, 0]]), full=False)
-    inside = region.contains(np.array([[0.2, 0.4, 0.1], [-0.1, 1.2, 0.3], [0.6, 0.0, 0.0]]))
-    assert inside.tolist() == [True, True, False]
-    region.update(0.5, np.array([[1, 0, 0]]), full=True)
-    assert region.contains(np.array([[0.2, 0.4, 0.1], [0.6, 0.0, 0.0]])).tolist() == [False, True]
-
-
-def test_taboo_cube_and_expiry():
-    taboo = TabooRegions()
-    taboo.replace([[10.0, 0, 0]], [2.0], [100.0])
-    points = np.array([[11.9, 1.9, -1.9], [12.1, 0, 0], [0, 0, 0]])
-    assert taboo.contains(points, now=50.0).tolist() == [True, False, False]
-    assert not taboo.contains(points, now=100.0).any()  # expired
 
 
 def planner_with(points) -> Planner:
@@ -45,10 +23,17 @@ def test_planner_removes_explored_waypoints_and_rejects_new_ones():
     assert rejected["explored"] == 1 and result.added == [3]
 
 
+def test_planner_checks_the_point_voxel_only():
+    planner = planner_with([[5.0, 5.0, 0.0]])
+    planner.update_explored(1.0, np.array([[0, 0, -1]]), full=False)
+    _, rejected = planner.add_waypoints(np.array([[0.5, 0.5, 0.1]]), np.ones(1), stamp=2.0)
+    assert rejected["explored"] == 0  # no z tolerance: the voxel below does not count
+
+
 def test_planner_removes_taboo_waypoints_while_active():
     planner = planner_with([[10.0, 0, 0], [20.0, 0, 0]])
     planner.tick(5.0)
-    assert planner.update_taboo([[10.0, 1.0, 0]], [1.5], [30.0]) == [0]
+    assert planner.update_taboo(TabooRegions([[10.0, 1.0, 0]], [1.5], [30.0])) == [0]
     _, rejected = planner.add_waypoints(np.array([[10.5, 0, 0]]), np.ones(1), stamp=6.0)
     assert rejected["taboo"] == 1
     planner.tick(31.0)  # the taboo expired: the same place is welcome again

@@ -1,0 +1,1 @@
+"""The application: mission runner, launcher, service table and the ``sge`` command line."""

@@ -1,0 +1,33 @@
+"""Run a whole mission in one process on the in-memory bus: virtual time, fast and repeatable."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from app.mission.config import MissionConfig
+from app.mission.monitor import MissionRecord, Monitor
+from app.mission.variants import run_values
+from app.services import SERVICES, mission_services
+from sge.bus import MemoryHub
+
+log = logging.getLogger("sge.mission")
+
+
+def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> MissionRecord:
+    """``state_dir`` None: services keep no state on disk (nothing restarts in one process, and a
+    benchmark sweep should not spend its time on fsync)."""
+    hub = MemoryHub(mission.robot)
+    monitor = Monitor(hub.bus())  # first, so that it hears what the services announce as they start
+    nodes = []
+    for name in mission_services(mission.planner):
+        spec = SERVICES[name]
+        values = {**run_values(mission, spec, state_dir), **spec.virtual_time}
+        nodes.append(spec.node_class(hub.bus(), spec.config_class.load(None, **values)))
+    hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
+    for node in nodes:
+        node.close()
+    hub.drain()
+    log.info("%s on %s seed %d: %s after %.0f s sim", mission.label, mission.world, mission.seed,
+             monitor.record.progress.state, monitor.record.sim_time)
+    return monitor.record

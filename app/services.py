@@ -1,0 +1,91 @@
+"""The service table: each process, its config and node classes, and what a mission gives it.
+
+The launcher, ``sge run``, the in-memory runner and the compose check all read this table; nothing
+looks a service up by reflection or special-cases its name.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from sge.node import Node
+from sge.settings import ServiceSettings
+
+SGE_PLANNERS = ("sge", "sge_uniform")
+ALL_PLANNERS = (*SGE_PLANNERS, "frontier")
+
+
+def _load(ref: str) -> type:
+    """``"package.module:Class"``, imported when first asked for (the launcher needs no service code)."""
+    module, _, name = ref.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _frozen(values: Mapping | None = None) -> Mapping:
+    return MappingProxyType(dict(values or {}))
+
+
+@dataclass(frozen=True)
+class ServiceSpec:
+    name: str
+    module: str  # run as ``python -m <module>``
+    config: str | None = None  # "module:Class" of its settings; None: the router, configured by a JSON5 file
+    node: str | None = None  # "module:Class" of its node
+    profile: str | None = None  # compose profile; None = core service
+    planners: tuple[str, ...] = ()  # the mission planners it takes part in (``sge run --planner``)
+    keeps_state: bool = False  # a mission gives it a state folder (``state_dir``) to resume from
+    writes_results: bool = False  # a mission gives it a results folder (``results_dir``)
+    virtual_time: Mapping = field(default_factory=_frozen)  # its values on the in-memory bus
+
+    @property
+    def config_class(self) -> type[ServiceSettings]:
+        return _load(self.config)
+
+    @property
+    def node_class(self) -> type[Node]:
+        return _load(self.node)
+
+
+def _service(name: str, module: str, config: str, node: str, **kw) -> ServiceSpec:
+    return ServiceSpec(name, module, f"{module}.config:{config}", f"{module}.node:{node}", **kw)
+
+
+# The in-memory bus runs on virtual time: a wall-clock solver budget would make runs differ, so the
+# planner takes one first solution and its seeded polish; the simulator's bus time is sim time.
+DETERMINISTIC_SOLVER = _frozen({"solution_limit": 1, "first_solution": "PATH_CHEAPEST_ARC"})
+
+SERVICES: dict[str, ServiceSpec] = {
+    s.name: s
+    for s in (
+        _service("sim_bridge", "sim_bridge", "SimConfig", "SimNode", profile="sim", planners=ALL_PLANNERS,
+                 writes_results=True, virtual_time=_frozen({"real_time_factor": 1.0})),
+        _service("odometry", "services.odometry", "OdometryConfig", "OdometryNode", planners=ALL_PLANNERS),
+        _service("segmentation", "services.segmentation", "SegmentationConfig", "SegmentationNode", planners=SGE_PLANNERS),
+        _service("sampler", "services.sampler", "SamplerConfig", "SamplerNode", planners=SGE_PLANNERS),
+        _service("validator", "services.validator", "ValidatorConfig", "ValidatorNode", planners=SGE_PLANNERS),
+        _service("planner", "services.planner", "PlannerConfig", "PlannerNode", planners=SGE_PLANNERS,
+                 keeps_state=True, virtual_time=DETERMINISTIC_SOLVER),
+        _service("supervisor", "services.supervisor", "SupervisorConfig", "SupervisorNode", planners=SGE_PLANNERS,
+                 keeps_state=True),
+        # The frontier baseline replaces sampler..supervisor.
+        _service("frontier", "services.frontier", "FrontierConfig", "FrontierNode", profile="baseline",
+                 planners=("frontier",)),
+    )  # fmt: skip
+}
+
+# Processes that are not mission services.
+ROUTER = ServiceSpec("router", "sge.router")
+MONITOR = ServiceSpec("monitor", "sge.monitor", "sge.monitor:MonitorConfig", "sge.monitor:MonitorNode", profile="viz")
+EXTRAS: dict[str, ServiceSpec] = {ROUTER.name: ROUTER, MONITOR.name: MONITOR}
+
+
+def spec(name: str) -> ServiceSpec:
+    return SERVICES.get(name) or EXTRAS[name]
+
+
+def mission_services(planner: str) -> tuple[str, ...]:
+    """The services a mission with this planner runs, in the table's order (the in-memory bus's too)."""
+    return tuple(name for name, s in SERVICES.items() if planner in s.planners)
