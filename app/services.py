@@ -38,6 +38,7 @@ class ServiceSpec:
     planners: tuple[str, ...] = ()  # the mission planners it takes part in (``sge run --planner``)
     keeps_state: bool = False  # a mission gives it a state folder (``state_dir``) to resume from
     writes_results: bool = False  # a mission gives it a results folder (``results_dir``)
+    drives_clock: bool = False  # the simulator: lock-stepped, it waits for the mission's other services
     virtual_time: Mapping = field(default_factory=_frozen)  # its values on the in-memory bus
 
     @property
@@ -54,14 +55,16 @@ def _service(name: str, module: str, config: str, node: str, **kw) -> ServiceSpe
 
 
 # The in-memory bus runs on virtual time: a wall-clock solver budget would make runs differ, so the
-# planner takes one first solution and its seeded polish; the simulator's bus time is sim time.
+# planner takes one first solution and its seeded polish; the simulator's bus time is sim time, and
+# it needs no lockstep (every message is handled before the next timer).
 DETERMINISTIC_SOLVER = _frozen({"solution_limit": 1, "first_solution": "PATH_CHEAPEST_ARC"})
 
 SERVICES: dict[str, ServiceSpec] = {
     s.name: s
     for s in (
         _service("sim_bridge", "sim_bridge", "SimConfig", "SimNode", profile="sim", planners=ALL_PLANNERS,
-                 writes_results=True, virtual_time=_frozen({"real_time_factor": 1.0})),
+                 writes_results=True, drives_clock=True,
+                 virtual_time=_frozen({"real_time_factor": 1.0, "lockstep": {"services": []}})),
         _service("odometry", "services.odometry", "OdometryConfig", "OdometryNode", planners=ALL_PLANNERS),
         _service("segmentation", "services.segmentation", "SegmentationConfig", "SegmentationNode", planners=SGE_PLANNERS),
         _service("sampler", "services.sampler", "SamplerConfig", "SamplerNode", planners=SGE_PLANNERS),

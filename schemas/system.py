@@ -32,6 +32,14 @@ class ConfigUpdate(Message):
     values: dict[str, Any] = Field(default_factory=dict)
 
 
+class SyncReply(Message):
+    """A service's answer to the simulator's lockstep query, sent once it has nothing left to do."""
+
+    SCHEMA: ClassVar[str] = "sge.SyncReply"
+    service: str
+    handled: int = 0  # messages it has taken in so far; unchanged between two queries: it is settled
+
+
 class SimClock(Message):
     SCHEMA: ClassVar[str] = "sge.SimClock"
     real_time_factor: float = 1.0

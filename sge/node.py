@@ -11,10 +11,12 @@ from typing import ClassVar
 
 import numpy as np
 
-from schemas import Diagnostics, Header, StageTiming
-from schemas.keys import CONFIG, DIAGNOSTICS
+from schemas import Diagnostics, Header, StageTiming, SyncReply
+from schemas.keys import CONFIG, DIAGNOSTICS, SYNC
 from sge.bus import Bus
 from sge.settings import ServiceSettings
+
+INBOUND = ("received.", "overwritten.", "dropped.decode.")  # counter prefixes of every message taken in
 
 
 class StageTimes:
@@ -57,6 +59,13 @@ class Node:
         self.timings = StageTimes()
         self._started = bus.now()
         bus.subscribe(CONFIG, self._on_config, service=self.name)
+        bus.serve(SYNC, self._sync_reply, service=self.name, when_idle=True)
+
+    def _sync_reply(self) -> SyncReply:
+        """For a lock-stepped simulator: how many messages this node has taken in (handled, dropped as
+        malformed or overwritten by a newer sample), sent once it has nothing left to do."""
+        taken = sum(v for k, v in self.counters.items() if k.startswith(INBOUND))
+        return SyncReply(header=Header(stamp=self.bus.now()), service=self.name, handled=taken)
 
     def _on_config(self, msg) -> None:
         try:

@@ -68,6 +68,15 @@ class NavSettings(_Section):
     lookahead_m: float = 1.2
 
 
+class LockstepSettings(_Section):
+    """Keep step with the services (CARLA's synchronous mode, Gazebo's lockstep): the clock starts when
+    all of them are alive, and after every step waits until each has handled what the step caused."""
+
+    services: list[str] = Field(default_factory=list)  # empty: free-running, as on a real robot
+    reply_timeout_s: float = Field(2.0, gt=0)  # wall clock; a service that does not answer is counted and skipped
+    max_rounds: int = Field(50, ge=2)  # queries per step before it goes on unsettled (counted)
+
+
 class SimConfig(ServiceSettings):
     model_config = service_config("sim_bridge")
 
@@ -87,3 +96,4 @@ class SimConfig(ServiceSettings):
     camera: CameraSettings = CameraSettings()
     vehicle: VehicleSettings = VehicleSettings()
     nav: NavSettings = NavSettings()
+    lockstep: LockstepSettings = LockstepSettings()

@@ -1,5 +1,7 @@
+import logging
+
 from schemas import HazardPoints, NavGoal
-from schemas.keys import HAZARDS, METRICS, NAV_GOAL
+from schemas.keys import HAZARDS, METRICS, NAV_GOAL, SYNC
 from sge.bus import Bus
 from sge.node import Node
 from sim_bridge.config import SimConfig
@@ -8,7 +10,12 @@ from sim_bridge.world import World
 
 
 class SimNode(Node):
-    """Steps the simulator on a bus timer (period dt / real_time_factor) and publishes what it returns."""
+    """Steps the simulator on a bus timer (period dt / real_time_factor) and publishes what it returns.
+
+    Lock-stepped (``lockstep.services``), the clock starts once every one of those services is alive,
+    and each step waits until they have all handled what it published: the timer's period is then
+    a cap, and the achieved real-time factor is what the slowest service allows.
+    """
 
     name = "sim_bridge"
 
@@ -16,6 +23,7 @@ class SimNode(Node):
         super().__init__(bus, config)
         self.sim = Simulator(config, world)
         self.finished = False
+        self.started = not config.lockstep.services
         bus.subscribe(NAV_GOAL, self.on_goal)
         bus.subscribe(HAZARDS, self.on_hazards)
         bus.serve(METRICS, self.sim.snapshot)
@@ -36,14 +44,50 @@ class SimNode(Node):
         self.sim.on_hazards(msg)
 
     def tick(self) -> None:
-        if self.finished:
+        if self.finished or not self._ready():
             return
         with self.timings.stage("step"):
             out = self.sim.step()
         self._publish(out)
+        if self.config.lockstep.services:
+            with self.timings.stage("lockstep"):
+                self._settle()
         if self.sim.finished:
             self.finished = True
             self.log.info("max_sim_time %.1f s reached; results in %s", self.sim.time, self.config.results_dir)
+
+    def _ready(self) -> bool:
+        """Free-running, or every lock-stepped service is alive (the clock has not started before)."""
+        if not self.started:
+            missing = set(self.config.lockstep.services) - self.bus.alive(timeout=0.5)
+            if missing:
+                self.count("lockstep.waiting_to_start", "clock waits for %s to be alive", ", ".join(sorted(missing)),
+                           level=logging.INFO)
+                return False
+            self.started = True
+            self.log.info("clock starts: %s alive", ", ".join(self.config.lockstep.services))
+        return True
+
+    def _settle(self) -> None:
+        """Ask until every lock-stepped service has taken in nothing new between two answers.
+
+        Each answers only once it has nothing left to do, so an unchanged count means that what this
+        step set off has gone all the way down the pipeline (and back, a goal or a plan included).
+        """
+        lockstep = self.config.lockstep
+        wanted, last = set(lockstep.services), None
+        for _ in range(lockstep.max_rounds):
+            self.counters["lockstep.rounds"] += 1
+            replies = self.bus.request_each(SYNC, lockstep.services, timeout=lockstep.reply_timeout_s)
+            counts = {r.service: r.handled for r in replies if r.service in wanted}
+            for service in sorted(wanted - counts.keys()):
+                self.count(f"lockstep.no_answer.{service}", "%s did not answer within %.1f s: stepping without it",
+                           service, lockstep.reply_timeout_s)
+            if counts == last:
+                return
+            last = counts
+        self.count("lockstep.unsettled", "still busy after %d queries at t=%.1f s: stepping on", lockstep.max_rounds,
+                   self.sim.time)
 
     def _publish(self, out) -> None:
         for topic, msg in out:
@@ -55,3 +99,8 @@ class SimNode(Node):
 
     def close(self) -> None:
         self.finish()
+        timings = self.timings.summary()
+        if "lockstep" in timings:
+            t, step = timings["lockstep"], timings["step"]
+            self.log.info("lock-stepped %d steps: %.1f queries a step, waited p50 %.1f ms p95 %.1f ms (step p50 %.1f ms)",
+                          t.count, self.counters["lockstep.rounds"] / max(t.count, 1), t.p50_ms, t.p95_ms, step.p50_ms)

@@ -98,7 +98,7 @@ class Simulator:
         """Apply a run-time configuration; returns the changed fields that only a restart applies."""
         old, self.config = self.config, config
         self.vehicle.settings = config.vehicle
-        self.nav.s, self.nav.vehicle = config.nav, config.vehicle
+        self.nav.settings, self.nav.vehicle = config.nav, config.vehicle
         if config.lidar != old.lidar:
             self.lidar = Lidar(config.lidar)
             self._lidar_due = _Schedule(config.lidar.rate_hz, self.time + 1.0 / config.lidar.rate_hz)

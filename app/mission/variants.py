@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from app.mission.config import MissionConfig
-from app.services import ServiceSpec, mission_services
+from app.services import SERVICES, ServiceSpec, mission_services
 from sge.settings import deep_merge
 
 # What each planner changes on top of the services' defaults (which services run: app.services).
@@ -45,6 +45,8 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
                        "max_sim_time": mission.budget_s},
         "sampler": {"seed": mission.seed},
     }
+    if mission.lockstep:
+        out = deep_merge(out, lockstep_values(mission))
     out = deep_merge(out, PROFILES[mission.profile])
     out = deep_merge(out, PLANNERS[mission.planner])
     for name in mission.ablations:
@@ -52,6 +54,13 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
     out = deep_merge(out, mission.overrides)
     running = mission_services(mission.planner)
     return {name: values for name, values in out.items() if name in running}
+
+
+def lockstep_values(mission: MissionConfig) -> dict[str, dict]:
+    """The simulator keeps step with every other service of the mission."""
+    names = mission_services(mission.planner)
+    clock = next(name for name in names if SERVICES[name].drives_clock)
+    return {clock: {"lockstep": {"services": [name for name in names if name != clock]}}}
 
 
 def run_values(mission: MissionConfig, spec: ServiceSpec, state_root: Path | None) -> dict:

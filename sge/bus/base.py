@@ -59,11 +59,17 @@ class Bus(ABC):
         """Subscribe; ``service=None`` on a per-service topic subscribes to every service."""
 
     @abstractmethod
-    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None) -> None:
-        """Answer queries on the topic's key with the handler's current message (state for late joiners)."""
+    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
+              when_idle: bool = False) -> None:
+        """Answer queries on the topic's key with the handler's current message (state for late joiners);
+        ``when_idle``: only once every message that arrived before the query has been handled."""
 
     @abstractmethod
     def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]: ...
+
+    def request_each(self, topic: Topic, services: list[str], timeout: float = 1.0) -> list[Message]:
+        """``request`` of a per-service topic from each of these services (at once, where the transport can)."""
+        return [msg for service in services for msg in self.request(topic, timeout, service)]
 
     @abstractmethod
     def declare_alive(self, service: str) -> None:

@@ -43,7 +43,7 @@ class MemoryHub:
         # for a sensor subscription whose ring holds a sample.
         self._queue: deque[tuple[_Subscription, str | None, bytes | None]] = deque()
         self._subs: list[_Subscription] = []
-        self._servers: list[tuple[str, Callable[[], Message], MemoryBus]] = []
+        self._servers: list[tuple[str, Callable[[], Message], MemoryBus, bool]] = []  # ..., when idle
         self._timers: list[tuple[float, int, float, Callable[[], None], MemoryBus]] = []
         self._seq = itertools.count()
         self._presence: dict[str, MemoryBus] = {}
@@ -68,10 +68,10 @@ class MemoryHub:
                 sub.owner.counters[f"overwritten.{topic.path}"] += 1
             sub.ring = (key, payload)
 
-    def serve(self, key: str, handler: Callable[[], Message], owner: MemoryBus) -> None:
-        self._servers.append((key, handler, owner))
+    def serve(self, key: str, handler: Callable[[], Message], owner: MemoryBus, when_idle: bool) -> None:
+        self._servers.append((key, handler, owner, when_idle))
 
-    def servers(self, pattern: str) -> list[tuple[str, Callable[[], Message], MemoryBus]]:
+    def servers(self, pattern: str) -> list[tuple[str, Callable[[], Message], MemoryBus, bool]]:
         return [s for s in self._servers if not s[2].closed and key_matches(pattern, s[0])]
 
     def add_timer(self, period: float, callback: Callable[[], None], owner: MemoryBus) -> None:
@@ -145,12 +145,16 @@ class MemoryBus(Bus):
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
         self.hub.subscribe(_Subscription(self.key(topic, service), topic, handler, self))
 
-    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None) -> None:
-        self.hub.serve(self.key(topic, service), handler, self)
+    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
+              when_idle: bool = False) -> None:
+        self.hub.serve(self.key(topic, service), handler, self, when_idle)
 
     def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]:
+        servers = self.hub.servers(self.key(topic, service))
+        if any(when_idle for *_, when_idle in servers):
+            self.hub.drain()  # they answer once nothing is waiting for them
         replies = []
-        for key, handler, _owner in self.hub.servers(self.key(topic, service)):
+        for key, handler, _owner, _ in servers:
             msg = self._decode(topic, key, encode(handler()))
             if msg is not None:
                 replies.append(msg)

@@ -77,6 +77,7 @@ class ZenohBus(Bus):
         self._cv = threading.Condition()
         self._fifo: deque[Callable[[], None]] = deque()
         self._ready: deque[_Subscription] = deque()  # ring subscriptions with a sample waiting
+        self._idle: deque[Callable[[], None]] = deque()  # queries answered once nothing else is waiting
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._entities: list = []
         self._timers: list[tuple[float, int, float, Callable[[], None]]] = []
@@ -136,17 +137,33 @@ class ZenohBus(Bus):
         sub.deliver = deliver
         self._entities.append(self.session.declare_subscriber(self.key(topic, service), on_sample))
 
-    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None) -> None:
+    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
+              when_idle: bool = False) -> None:
         key = self.key(topic, service)
-        self._entities.append(self.session.declare_queryable(key, lambda q: self._post(lambda: q.reply(key, encode(handler())))))
+        inbox = self._idle if when_idle else self._fifo
+
+        def on_query(query: zenoh.Query) -> None:
+            with self._cv:
+                inbox.append(lambda: query.reply(key, encode(handler())))
+                self._cv.notify()
+
+        self._entities.append(self.session.declare_queryable(key, on_query))
 
     def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]:
+        return self._replies(topic, [self.session.get(self.key(topic, service), timeout=timeout)])
+
+    def request_each(self, topic: Topic, services: list[str], timeout: float = 1.0) -> list[Message]:
+        pending = [self.session.get(self.key(topic, service), timeout=timeout) for service in services]
+        return self._replies(topic, pending)
+
+    def _replies(self, topic: Topic, pending: list) -> list[Message]:
         replies = []
-        for reply in self.session.get(self.key(topic, service), timeout=timeout):
-            if reply.ok is not None:
-                msg = self._decode(topic, str(reply.ok.key_expr), reply.ok.payload.to_bytes())
-                if msg is not None:
-                    replies.append(msg)
+        for handler in pending:
+            for reply in handler:
+                if reply.ok is not None:
+                    msg = self._decode(topic, str(reply.ok.key_expr), reply.ok.payload.to_bytes())
+                    if msg is not None:
+                        replies.append(msg)
         return replies
 
     def declare_alive(self, service: str) -> None:
@@ -178,27 +195,42 @@ class ZenohBus(Bus):
         return time.monotonic()
 
     def _next_work(self, deadline: float) -> Callable[[], None] | None:
+        """Control messages first, then sensor samples, then what waits for idleness; None at the deadline."""
         with self._cv:
-            while not self._fifo and not self._ready:
+            while not self._fifo and not self._ready and not self._idle:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0 or not self._cv.wait(remaining):
                     return None
             if self._fifo:
                 return self._fifo.popleft()
+            if not self._ready:
+                return self._idle.popleft()
             sub = self._ready.popleft()
             key, payload = sub.ring
             sub.ring = None
         return lambda: sub.deliver(key, payload)
 
+    def _fire_timer(self, now: float, busy: bool) -> bool:
+        """Fire the next timer if it is due; while messages wait, only once it is a whole period late
+        (messages before timers, as on the in-memory bus, without starving a timer)."""
+        if not self._timers or self._timers[0][0] > now:
+            return False
+        due, _, period, callback = self._timers[0]
+        if busy and due + period > now:
+            return False
+        heapq.heapreplace(self._timers, (max(due + period, now), next(self._seq), period, callback))
+        callback()
+        return True
+
     def spin(self, should_stop: Callable[[], bool], max_seconds: float | None = None) -> None:
         end = float("inf") if max_seconds is None else time.monotonic() + max_seconds
-        while not should_stop() and time.monotonic() < end:
-            while self._timers and self._timers[0][0] <= time.monotonic():
-                due, _, period, callback = heapq.heappop(self._timers)
-                heapq.heappush(self._timers, (max(due + period, time.monotonic()), next(self._seq), period, callback))
-                callback()
-            deadline = min(end, self._timers[0][0] if self._timers else end, time.monotonic() + 0.1)
-            work = self._next_work(deadline)
+        while not should_stop() and (now := time.monotonic()) < end:
+            work = self._next_work(now)  # what is waiting already, without waiting
+            if self._fire_timer(now, busy=work is not None) or work is not None:
+                if work is not None:
+                    work()
+                continue
+            work = self._next_work(min(end, self._timers[0][0] if self._timers else end, now + 0.1))
             if work is not None:
                 work()
 

@@ -1,0 +1,63 @@
+"""The lock-stepped simulator on the in-memory bus: the clock waits for its services, then for each
+step to settle; a service that goes away is counted and stepped without."""
+
+from schemas import PointCloud
+from schemas.keys import LIDAR
+from sge.bus import MemoryHub
+from sge.node import Node
+from sge.settings import ServiceSettings
+from sim_bridge.node import SimNode
+from sim_bridge.worlds import make_world
+
+from .conftest import sim_config
+
+
+class Follower(Node):
+    name = "follower"
+
+    def __init__(self, bus):
+        super().__init__(bus, ServiceSettings())
+        self.stamps: list[float] = []
+        bus.subscribe(LIDAR, self.on_scan)
+
+    def on_scan(self, scan: PointCloud) -> None:
+        self.stamps.append(scan.stamp)
+
+
+def lockstepped(tmp_path, services=("follower",)):
+    hub = MemoryHub()
+    config = sim_config(tmp_path, lockstep={"services": list(services)}, lidar={"columns": 90})
+    sim = SimNode(hub.bus(), config, make_world("box", 0, size=20.0))
+    follower_bus = hub.bus()
+    return hub, sim, Follower(follower_bus), follower_bus
+
+
+def test_the_clock_starts_when_every_lockstepped_service_is_alive(tmp_path):
+    hub, sim, follower, bus = lockstepped(tmp_path)
+    hub.run(max_time=1.0)
+    assert sim.sim.time == 0.0 and not follower.stamps and sim.counters["lockstep.waiting_to_start"] > 0
+    bus.declare_alive("follower")
+    hub.run(max_time=3.0)
+    assert sim.started and follower.stamps[0] == 0.2 and sim.sim.time > 1.5
+    assert sim.counters["lockstep.rounds"] >= 2 * sim.sim.steps  # at least a query and its confirmation a step
+
+
+def test_a_service_that_vanished_is_counted_and_the_clock_goes_on(tmp_path):
+    hub, sim, follower, bus = lockstepped(tmp_path)
+    bus.declare_alive("follower")
+    hub.run(max_time=1.0)
+    bus.close()
+    before = sim.sim.time
+    hub.run(max_time=2.0)
+    assert sim.sim.time > before and sim.counters["lockstep.no_answer.follower"] > 0
+
+
+def test_lockstep_changes_nothing_on_the_memory_bus(tmp_path):
+    """Every message is handled before the next timer there anyway: same scans, same trajectory."""
+    runs = []
+    for services in ((), ("follower",)):
+        hub, sim, follower, bus = lockstepped(tmp_path / str(len(services)), services)
+        bus.declare_alive("follower")
+        hub.run(max_time=3.0)
+        runs.append((follower.stamps, sim.sim.metrics.trajectory))
+    assert runs[0] == runs[1] and runs[0][0]
