@@ -39,7 +39,8 @@ class ServiceSpec:
     keeps_state: bool = False  # a mission gives it a state folder (``state_dir``) to resume from
     writes_results: bool = False  # a mission gives it a results folder (``results_dir``)
     drives_clock: bool = False  # the simulator: lock-stepped, it waits for the mission's other services
-    virtual_time: Mapping = field(default_factory=_frozen)  # its values on the in-memory bus
+    stepped: Mapping = field(default_factory=_frozen)  # its values when the simulator steps the mission
+    virtual_time: Mapping = field(default_factory=_frozen)  # and on the in-memory bus, over those
 
     @property
     def config_class(self) -> type[ServiceSettings]:
@@ -54,9 +55,11 @@ def _service(name: str, module: str, config: str, node: str, **kw) -> ServiceSpe
     return ServiceSpec(name, module, f"{module}.config:{config}", f"{module}.node:{node}", **kw)
 
 
-# The in-memory bus runs on virtual time: a wall-clock solver budget would make runs differ, so the
-# planner takes one first solution and its seeded polish; the simulator's bus time is sim time, and
-# it needs no lockstep (every message is handled before the next timer).
+# A mission the simulator steps (on the in-memory bus, or lock-stepped over Zenoh) gives the planner
+# a solve that depends on its input alone: one first solution and its seeded polish, not a search
+# cut off by the wall clock; so both transports run the same mission. On the in-memory bus the
+# simulator's bus time is sim time, and it needs no lockstep (every message is handled before the
+# next timer).
 DETERMINISTIC_SOLVER = _frozen({"solution_limit": 1, "first_solution": "PATH_CHEAPEST_ARC"})
 
 SERVICES: dict[str, ServiceSpec] = {
@@ -70,7 +73,7 @@ SERVICES: dict[str, ServiceSpec] = {
         _service("sampler", "services.sampler", "SamplerConfig", "SamplerNode", planners=SGE_PLANNERS),
         _service("validator", "services.validator", "ValidatorConfig", "ValidatorNode", planners=SGE_PLANNERS),
         _service("planner", "services.planner", "PlannerConfig", "PlannerNode", planners=SGE_PLANNERS,
-                 keeps_state=True, virtual_time=DETERMINISTIC_SOLVER),
+                 keeps_state=True, stepped=DETERMINISTIC_SOLVER),
         _service("supervisor", "services.supervisor", "SupervisorConfig", "SupervisorNode", planners=SGE_PLANNERS,
                  keeps_state=True),
         # The frontier baseline replaces sampler..supervisor.

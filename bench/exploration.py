@@ -1,7 +1,10 @@
-"""``sge bench exploration``: the paper's tables, side by side with baselines, on the in-memory bus.
+"""``sge bench exploration``: the paper's tables, side by side with baselines.
 
 Table I: every world x seeds x {sge, sge_uniform, frontier}; Table II: ablations on campus;
 Table III: forest_trail with a 1200 s budget, trail share of the path. Mean ± std over seeds.
+``--transport memory`` (the default) runs each mission in one process on the in-memory bus with
+virtual time; ``--transport zenoh`` runs it as ``sge run`` does, every service its own process,
+lock-stepped; both land in one results.json, a row per transport.
 """
 
 from __future__ import annotations
@@ -9,6 +12,8 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +30,33 @@ def _run(job: dict) -> dict:
     from app.mission.memory import run_in_memory
     from app.mission.report import summary
 
+    job = dict(job)
+    if job.pop("transport", "memory") == "zenoh":
+        return _run_over_zenoh(MissionConfig(**job))
     mission = MissionConfig(**job)
-    record = run_in_memory(mission)
-    return summary(mission, record)
+    return {**summary(mission, run_in_memory(mission)), "transport": "memory"}
+
+
+def _run_over_zenoh(mission: MissionConfig) -> dict:
+    """``sge run`` in a child process; its metrics.json is the result."""
+    argv = [sys.executable, "-m", "app.cli", "run", "--world", mission.world, "--seed", str(mission.seed),
+            "--planner", mission.planner, "--budget", str(mission.budget_s), "--rtf", str(mission.real_time_factor),
+            "--profile", mission.profile, "--results", str(mission.results_dir)]
+    argv += [a for name in mission.ablations for a in ("--ablation", name)]
+    done = subprocess.run(argv, capture_output=True, text=True)
+    metrics = Path(mission.results_dir) / "metrics.json"
+    if done.returncode != 0 or not metrics.is_file():
+        raise RuntimeError(f"sge run failed ({done.returncode}): {done.stderr[-2000:]}")
+    return json.loads(metrics.read_text())
+
+
+def _busy(stop) -> None:
+    while not stop.is_set():
+        pass
 
 
 def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, profile: str = "fast",
-             planners=TABLE1_PLANNERS) -> list[dict]:
+             planners=TABLE1_PLANNERS, transport: str = "memory", rtf: float = 8.0) -> list[dict]:
     jobs = []
 
     def add(world, planner, ablations=(), budget_s=budget):
@@ -39,8 +64,9 @@ def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, pr
             return
         for seed in range(seeds):
             label = "+".join([planner, *ablations])
+            run_dir = out / "runs" / f"{world}-{label}-{seed}{'-zenoh' if transport == 'zenoh' else ''}"
             jobs.append(dict(world=world, seed=seed, planner=planner, ablations=list(ablations), budget_s=budget_s,
-                             profile=profile, results_dir=str(out / "runs" / f"{world}-{label}-{seed}")))
+                             profile=profile, results_dir=str(run_dir), transport=transport, real_time_factor=rtf))
 
     if "I" in tables:
         for world in worlds:
@@ -58,12 +84,13 @@ def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, pr
 
 
 def _key(r: dict) -> tuple:
-    """One mission: world, planner label (with its ablations), seed, budget."""
-    return (r["world"], r["planner"], r["seed"], r["budget_s"])
+    """One mission: world, planner label (with its ablations), seed, budget, transport."""
+    return (r["world"], r["planner"], r["seed"], r["budget_s"], r.get("transport", "memory"))
 
 
 def _job_key(job: dict) -> tuple:
-    return (job["world"], "+".join([job["planner"], *job["ablations"]]), job["seed"], job["budget_s"])
+    return (job["world"], "+".join([job["planner"], *job["ablations"]]), job["seed"], job["budget_s"],
+            job.get("transport", "memory"))
 
 
 def merge_results(path: Path, new: list[dict]) -> list[dict]:
@@ -118,18 +145,20 @@ def plot_tables(path: Path, results: list[dict]) -> None:
 def tables_markdown(results: list[dict], command: str) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
-        groups.setdefault((r["world"], r["planner"]), []).append(r)
+        if r.get("transport", "memory") == "memory":  # Tables II and III: the in-memory runs
+            groups.setdefault((r["world"], r["planner"]), []).append(r)
     by_budget: dict[tuple, list[dict]] = {}
     for r in results:
-        by_budget.setdefault((r["world"], r["planner"], r["budget_s"]), []).append(r)
+        by_budget.setdefault((r["world"], r["planner"], r["budget_s"], r.get("transport", "memory")), []).append(r)
     lines = [f"Command: `{command}` (runs accumulate in results.json) — mean ± std over the seeds run (n), "
-             "in-memory bus, oracle labels, ground-truth pose.", ""]
+             "oracle labels, ground-truth pose; transport memory: in-memory bus, virtual time; zenoh: every "
+             "service its own process, lock-stepped.", ""]
     lines += ["### Table I analogue — exploration per world and planner", "",
-              f"| world | planner | budget (s) | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) | distance (m) "
-              "| time (s) | stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for (world, planner, budget), rows in sorted(by_budget.items()):
+              f"| world | planner | budget (s) | transport | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) "
+              "| distance (m) | time (s) | stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (world, planner, budget, transport), rows in sorted(by_budget.items()):
         if "+" not in planner:
-            lines.append(f"| {world} | {planner} | {budget:.0f} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
+            lines.append(f"| {world} | {planner} | {budget:.0f} | {transport} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
                          f"{_stat(rows, _volume_at_equal_time)} | {_stat(rows, 'coverage', 1)} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
                          f"{_stat(rows, 'stuck_events')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table II analogue — ablations on campus", "",
@@ -156,27 +185,42 @@ def main(argv: list[str]) -> int:
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--budget", type=float, default=1800.0, help="sim seconds per run (Table III uses 1200)")
     p.add_argument("--tables", nargs="+", default=["I", "II", "III"])
-    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--jobs", type=int, help="missions at once (default: 2 in memory, 1 over Zenoh)")
+    p.add_argument("--transport", choices=["memory", "zenoh"], default="memory")
+    p.add_argument("--rtf", type=float, default=8.0, help="zenoh: the simulator's real-time factor cap")
+    p.add_argument("--load", type=int, default=0, help="busy processes beside the missions (a loaded machine)")
     p.add_argument("--planners", nargs="+", default=list(TABLE1_PLANNERS), choices=TABLE1_PLANNERS)
     p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (app.mission.variants)")
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
     p.add_argument("--resume", action="store_true", help="skip missions already in OUT/results.json")
     args = p.parse_args(argv)
-    jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile, args.planners)
+    jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile, args.planners,
+                    args.transport, args.rtf)
+    n_jobs = args.jobs or (1 if args.transport == "zenoh" else 2)
     jobs.sort(key=lambda j: j["seed"])  # every configuration once before any twice: partial sweeps stay useful
     args.out.mkdir(parents=True, exist_ok=True)
     results = merge_results(args.out / "results.json", [])  # what earlier invocations left, if no job runs
     if args.resume:
         done = {_key(r) for r in results}
         jobs = [j for j in jobs if _job_key(j) not in done]
-    print(f"{len(jobs)} missions on {args.jobs} process(es)")
-    with mp.get_context("spawn").Pool(args.jobs) as pool:
-        for job, result in zip(jobs, pool.imap(_run, jobs), strict=True):
-            result["budget_s"] = job["budget_s"]
-            results = merge_results(args.out / "results.json", [result])  # saved as each mission ends
-            print(f"{result['world']:>13} {result['planner']:<22} seed {result['seed']}: "
-                  f"{result['explored_volume']:8.0f} m³ {result['coverage']:5.1f} % {result['distance']:7.0f} m "
-                  f"stuck {result['stuck_events']} {'complete' if result['complete'] else result['end_reason']}")
+    print(f"{len(jobs)} missions over {args.transport}, {n_jobs} at once, {args.load} busy process(es) beside them")
+    ctx = mp.get_context("spawn")
+    stop = ctx.Event()
+    load = [ctx.Process(target=_busy, args=(stop,), daemon=True) for _ in range(args.load)]
+    for proc in load:
+        proc.start()
+    try:
+        with ctx.Pool(n_jobs) as pool:
+            for job, result in zip(jobs, pool.imap(_run, jobs), strict=True):
+                result["budget_s"] = job["budget_s"]
+                results = merge_results(args.out / "results.json", [result])  # saved as each mission ends
+                print(f"{result['world']:>13} {result['planner']:<22} seed {result['seed']} {result['transport']:>6}: "
+                      f"{result['explored_volume']:8.0f} m³ {result['coverage']:5.1f} % {result['distance']:7.0f} m "
+                      f"stuck {result['stuck_events']} {'complete' if result['complete'] else result['end_reason']}")
+    finally:
+        stop.set()
+        for proc in load:
+            proc.join()
     command = "sge bench exploration " + " ".join(argv)
     markdown = tables_markdown(results, command.strip())
     (args.out / "tables.md").write_text(markdown)

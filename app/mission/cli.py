@@ -24,6 +24,28 @@ from sge.bus.session import ZenohBus
 from sge.runtime import StopRequest
 from sge.settings import ZenohSettings, deep_merge
 
+STALL_S = 180.0  # wall seconds without sim-time progress before a lock-stepped mission is given up
+
+
+class WallLimit:
+    """Lock-stepped, a mission may be slow but must move: ``limit_s`` of wall time without sim-time
+    progress ends it. Free-running, ``limit_s`` bounds the whole run."""
+
+    def __init__(self, limit_s: float, per_step: bool, clock=time.monotonic):
+        self.limit_s, self.per_step, self.clock = limit_s, per_step, clock
+        self.since, self.sim_time = clock(), -1.0
+
+    def reached(self, sim_time: float) -> bool:
+        if self.per_step and sim_time > self.sim_time:
+            self.since, self.sim_time = self.clock(), sim_time
+        return self.clock() - self.since > self.limit_s
+
+    @property
+    def reason(self) -> str:
+        if self.per_step:
+            return f"no sim-time progress for {self.limit_s:.0f} s of wall time (a service hangs?)"
+        return "wall-clock limit reached (simulator slower than asked)"
+
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="sge run", description="run a full SGE exploration mission in the simulator")
@@ -55,7 +77,7 @@ def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
         spec = SERVICES[name]
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
         base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
-        run = run_values(mission, spec, mission.results_dir / "state")
+        run = run_values(mission, spec, mission.results_dir / "state") | (dict(spec.stepped) if mission.lockstep else {})
         run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
         values = deep_merge(base or {}, run)
         spec.config_class.load(None, **values)  # fail here, with the reason, rather than in a child process
@@ -86,7 +108,8 @@ def main(argv: list[str]) -> int:
 
     bus = ZenohBus(mission.robot, ZenohSettings(mode="peer", connect=[endpoint], listen=["tcp/127.0.0.1:0"]))
     monitor, probe = Monitor(bus), LatencyProbe(bus)
-    wall_limit = time.monotonic() + mission.budget_s / mission.real_time_factor * 2 + 120
+    wall = WallLimit(STALL_S, per_step=True) if mission.lockstep else \
+        WallLimit(mission.budget_s / mission.real_time_factor * 2 + 120, per_step=False)
     reason = ""
     try:
         with ProgressView(f"{mission.label} on {mission.world} (seed {mission.seed})") as view:
@@ -101,8 +124,8 @@ def main(argv: list[str]) -> int:
                     reason = f"time budget of {mission.budget_s:.0f} s sim reached"
                 elif stop.is_set():
                     reason = f"stopped by {stop.signal_name}"
-                elif time.monotonic() > wall_limit:
-                    reason = "wall-clock limit reached (simulator slower than asked)"
+                elif wall.reached(monitor.record.sim_time):
+                    reason = wall.reason
     finally:
         launcher.stop()
         bus.spin(lambda: False, max_seconds=0.3)
