@@ -37,7 +37,9 @@ class SyncReply(Message):
 
     SCHEMA: ClassVar[str] = "sge.SyncReply"
     service: str
-    handled: int = 0  # messages it has taken in so far; unchanged between two queries: it is settled
+    taken: dict[str, int] = Field(default_factory=dict)  # per topic path: messages handled, overwritten or undecodable
+    sent: dict[str, int] = Field(default_factory=dict)  # per topic path: messages published
+    clock: float = -1.0  # s, the latest simulator clock it has received (-1: none yet)
 
 
 class SimClock(Message):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import ClassVar
@@ -12,11 +12,11 @@ from typing import ClassVar
 import numpy as np
 
 from schemas import Diagnostics, Header, StageTiming, SyncReply
-from schemas.keys import CONFIG, DIAGNOSTICS, SYNC
+from schemas.keys import CLOCK, CONFIG, DIAGNOSTICS, SYNC
 from sge.bus import Bus
 from sge.settings import ServiceSettings
 
-INBOUND = ("received.", "overwritten.", "dropped.decode.")  # counter prefixes of every message taken in
+DECODE_DROPS = "dropped.decode."
 
 
 class StageTimes:
@@ -59,13 +59,26 @@ class Node:
         self.timings = StageTimes()
         self._started = bus.now()
         bus.subscribe(CONFIG, self._on_config, service=self.name)
+        self._clock = -1.0
+        bus.subscribe(CLOCK, self._on_clock)
         bus.serve(SYNC, self._sync_reply, service=self.name, when_idle=True)
 
+    def _on_clock(self, msg) -> None:
+        self._clock = max(self._clock, msg.stamp)
+
     def _sync_reply(self) -> SyncReply:
-        """For a lock-stepped simulator: how many messages this node has taken in (handled, dropped as
-        malformed or overwritten by a newer sample), sent once it has nothing left to do."""
-        taken = sum(v for k, v in self.counters.items() if k.startswith(INBOUND))
-        return SyncReply(header=Header(stamp=self.bus.now()), service=self.name, handled=taken)
+        """For a lock-stepped simulator: what this node has taken in and sent, per topic, once it has
+        nothing left to do."""
+        taken: Counter[str] = Counter()
+        sent: dict[str, int] = {}
+        for key, n in self.counters.items():
+            kind, _, path = key.partition(".")
+            if kind in ("received", "overwritten") or key.startswith(DECODE_DROPS):
+                taken[path.removeprefix("decode.")] += n
+            elif kind == "published":
+                sent[path] = n
+        return SyncReply(header=Header(stamp=self.bus.now()), service=self.name, taken=dict(taken), sent=sent,
+                         clock=self._clock)
 
     def _on_config(self, msg) -> None:
         try:

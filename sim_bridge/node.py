@@ -1,4 +1,5 @@
 import logging
+from collections import Counter
 
 from schemas import HazardPoints, NavGoal
 from schemas.keys import HAZARDS, METRICS, NAV_GOAL, SYNC
@@ -24,6 +25,7 @@ class SimNode(Node):
         self.sim = Simulator(config, world)
         self.finished = False
         self.started = not config.lockstep.services
+        self._baseline: dict[tuple[str, str], int] | None = None  # see _settle
         bus.subscribe(NAV_GOAL, self.on_goal)
         bus.subscribe(HAZARDS, self.on_hazards)
         bus.serve(METRICS, self.sim.snapshot)
@@ -69,25 +71,43 @@ class SimNode(Node):
         return True
 
     def _settle(self) -> None:
-        """Ask until every lock-stepped service has taken in nothing new between two answers.
+        """Ask until every lock-stepped service holds this step's clock and every message sent since
+        the clock started has been taken in by each service that subscribes to it.
 
-        Each answers only once it has nothing left to do, so an unchanged count means that what this
-        step set off has gone all the way down the pipeline (and back, a goal or a plan included).
+        Each answers only once it has nothing left to do, with its counts per topic; the clock is the
+        step's last message. What each has taken of a topic lags what all have sent of it by the same
+        number as when the clock started (announcements made before everyone had subscribed), so no
+        message is still on its way: what the step set off has gone all the way down the pipeline and
+        back. Until that baseline is known, two answers in a row with the same counts stand for it.
         """
-        lockstep = self.config.lockstep
-        wanted, last = set(lockstep.services), None
+        lockstep, now = self.config.lockstep, self.sim.time
+        last = None
         for _ in range(lockstep.max_rounds):
             self.counters["lockstep.rounds"] += 1
-            replies = self.bus.request_each(SYNC, lockstep.services, timeout=lockstep.reply_timeout_s)
-            counts = {r.service: r.handled for r in replies if r.service in wanted}
-            for service in sorted(wanted - counts.keys()):
+            replies = {r.service: r for r in self.bus.request_each(SYNC, lockstep.services, lockstep.reply_timeout_s)}
+            missing = sorted(set(lockstep.services) - replies.keys())
+            for service in missing:
                 self.count(f"lockstep.no_answer.{service}", "%s did not answer within %.1f s: stepping without it",
                            service, lockstep.reply_timeout_s)
-            if counts == last:
+            if missing:
+                self._baseline = None  # a service left or hangs: count afresh once it is back
                 return
-            last = counts
+            lags = self._lags(replies)
+            if all(r.clock >= now - 1e-6 for r in replies.values()):
+                if lags == self._baseline or (self._baseline is None and lags == last):
+                    self._baseline = lags
+                    return
+            last = lags
         self.count("lockstep.unsettled", "still busy after %d queries at t=%.1f s: stepping on", lockstep.max_rounds,
                    self.sim.time)
+        self._baseline = None  # what was lost stays lost: count afresh
+
+    def _lags(self, replies: dict) -> dict[tuple[str, str], int]:
+        """For each service and topic it takes: messages sent on the topic (by all) minus taken (by it)."""
+        sent: Counter[str] = Counter({k.partition(".")[2]: n for k, n in self.counters.items() if k.startswith("published.")})
+        for reply in replies.values():
+            sent.update(reply.sent)
+        return {(name, path): sent[path] - n for name, r in replies.items() for path, n in r.taken.items() if path in sent}
 
     def _publish(self, out) -> None:
         for topic, msg in out:

@@ -127,10 +127,7 @@ class Simulator:
         self.steps += 1
         self.time = self.steps * dt
         self.metrics.on_pose(self.time, (st.x, st.y, st.z), st.yaw, st.v, st.cls)
-        out: Outgoing = [
-            (CLOCK, SimClock(header=self.header("sim"), real_time_factor=self.config.real_time_factor)),
-            (POSE_GT, PoseStamped(header=self.header("world"), pose=Pose.planar(st.x, st.y, st.z, st.yaw))),
-        ]
+        out: Outgoing = [(POSE_GT, PoseStamped(header=self.header("world"), pose=Pose.planar(st.x, st.y, st.z, st.yaw)))]
         if self._lidar_due.due(self.time):
             out.append((LIDAR, self._scan()))
         if self.config.camera_enabled and self._camera_due.due(self.time):
@@ -138,6 +135,8 @@ class Simulator:
         out += self._drain_status()
         if self._metrics_due.due(self.time):
             out.append((METRICS, self.snapshot()))
+        # Last: a service that has this step's clock has every sensor message of the step before it.
+        out.append((CLOCK, SimClock(header=self.header("sim"), real_time_factor=self.config.real_time_factor)))
         if self._results_due.due(self.time) or self.finished:
             self.write_results()
         return out

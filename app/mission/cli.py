@@ -54,9 +54,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--planner", choices=["sge", "sge_uniform", "frontier"], default="sge")
     p.add_argument("--ablation", action="append", default=[], choices=sorted(ABLATIONS))
     p.add_argument("--budget", type=float, default=1800.0, help="sim seconds before the mission is stopped")
-    p.add_argument("--rtf", type=float, default=4.0, help="the simulator's real-time factor: at most this, lock-stepped")
-    p.add_argument("--free-run", action="store_true",
-                   help="no lockstep: the simulator runs on its timer whether or not the services keep up")
+    p.add_argument("--rtf", type=float, default=4.0, help="the simulator's real-time factor (lock-stepped: at most this)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="the simulator keeps step with the services instead of running on its own timer")
     p.add_argument("--profile", choices=["full", "fast"], default="full", help="fast: lighter sensors (benchmarks)")
     p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
     p.add_argument("--robot", default="robot")
@@ -87,7 +87,7 @@ def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
     mission = MissionConfig(world=args.world, seed=args.seed, planner=args.planner, ablations=args.ablation,
-                            budget_s=args.budget, real_time_factor=args.rtf, lockstep=not args.free_run, results_dir=args.results, robot=args.robot,
+                            budget_s=args.budget, real_time_factor=args.rtf, lockstep=args.lockstep, results_dir=args.results, robot=args.robot,
                             profile=args.profile)
     out = mission.results_dir
     out.mkdir(parents=True, exist_ok=True)

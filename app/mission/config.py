@@ -20,7 +20,7 @@ class MissionConfig(BaseModel):
     budget_s: float = 1800.0  # sim time
     profile: Profile = "full"  # "fast": lighter sensors for benchmark sweeps (see variants.PROFILES)
     real_time_factor: float = 4.0  # Zenoh runs only, a cap when lock-stepped; the in-memory bus runs as fast as it can
-    lockstep: bool = True  # Zenoh runs only: the simulator keeps step with the services (False: free-running)
+    lockstep: bool = False  # Zenoh runs only: the simulator keeps step with the services (else free-running)
     results_dir: Path = Path("results/mission")
     robot: str = "robot"
     overrides: dict[str, dict] = Field(default_factory=dict)  # service -> config values

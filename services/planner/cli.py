@@ -2,17 +2,21 @@
 
 The route starts at the file's first node. ``--closed`` (the default) returns to it at full cost,
 as TSPLIB optima are defined; ``--open`` ends anywhere (the planner's zero return cost). The last
-line is stable for scripts: ``length=7542 time_ms=50.3 nodes=52 closed=true``.
+line is stable for scripts: ``length=7542 time_ms=50.3 startup_ms=1100.0 nodes=52 closed=true``:
+``time_ms`` is the solve alone, ``startup_ms`` what came before it in this process (compiling or loading
+the compiled polish, as the planner service does once when it starts).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
+from services.planner import polish
 from services.planner.tsp import FirstSolution, SolverSettings, solve_path
 from services.planner.tsplib import TsplibError, read_instance, tour_length
 
@@ -54,6 +58,9 @@ def main(argv: list[str]) -> int:
         time_limit_ms=args.time_limit_ms, solution_limit=args.solution_limit, first_solution=args.first_solution,
         budget_clock=args.clock,
     )
+    started = time.perf_counter()
+    polish.warm_up()
+    startup_ms = (time.perf_counter() - started) * 1e3
     try:
         tour, length, ms = solve_instance(args.file, args.closed, settings)
     except TsplibError as e:
@@ -61,5 +68,5 @@ def main(argv: list[str]) -> int:
         return 2
     if args.show_tour:
         print("tour=" + " ".join(map(str, tour)))
-    print(f"length={length} time_ms={ms:.1f} nodes={len(tour)} closed={str(args.closed).lower()}")
+    print(f"length={length} time_ms={ms:.1f} startup_ms={startup_ms:.1f} nodes={len(tour)} closed={str(args.closed).lower()}")
     return 0

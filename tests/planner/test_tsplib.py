@@ -14,7 +14,7 @@ from services.planner.tsplib import (
 )
 from tests.planner.conftest import TSPLIB
 
-LAST_LINE = re.compile(r"^length=(\d+) time_ms=(\d+\.\d) nodes=(\d+) closed=(true|false)$")
+LAST_LINE = re.compile(r"^length=(\d+) time_ms=(\d+\.\d) startup_ms=(\d+\.\d) nodes=(\d+) closed=(true|false)$")
 SMALL = """NAME : square
 TYPE : TSP
 DIMENSION : 4
@@ -64,15 +64,15 @@ def test_cli_solves_eil51_near_the_optimum(capsys):
     assert cli.main(["solve", str(TSPLIB / "eil51.tsp"), "--closed", "--solution-limit", "30"]) == 0
     match = LAST_LINE.match(capsys.readouterr().out.splitlines()[-1])
     assert match, "the last line keeps its stable form"
-    length, _, nodes, closed = match.groups()
+    length, _, _, nodes, closed = match.groups()
     assert nodes == "51" and closed == "true"
     assert 426 <= int(length) <= 426 * 1.05
 
 
 def test_cli_time_limited_run_keeps_the_last_line(capsys):
     assert cli.main(["solve", str(TSPLIB / "eil51.tsp"), "--closed", "--time-limit-ms", "50"]) == 0
-    length, time_ms, nodes, closed = LAST_LINE.match(capsys.readouterr().out.splitlines()[-1]).groups()
-    assert nodes == "51" and closed == "true" and float(time_ms) > 0
+    length, time_ms, _, nodes, closed = LAST_LINE.match(capsys.readouterr().out.splitlines()[-1]).groups()
+    assert nodes == "51" and closed == "true" and 0 < float(time_ms) < 1000  # the solve, start-up apart
     assert 426 <= int(length) <= 426 * 1.3  # even a starved CPU returns at least the insertion tour
 
 

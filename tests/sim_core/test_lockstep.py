@@ -39,7 +39,7 @@ def test_the_clock_starts_when_every_lockstepped_service_is_alive(tmp_path):
     bus.declare_alive("follower")
     hub.run(max_time=3.0)
     assert sim.started and follower.stamps[0] == 0.2 and sim.sim.time > 1.5
-    assert sim.counters["lockstep.rounds"] >= 2 * sim.sim.steps  # at least a query and its confirmation a step
+    assert sim.counters["lockstep.rounds"] >= sim.sim.steps  # at least one query a step
 
 
 def test_a_service_that_vanished_is_counted_and_the_clock_goes_on(tmp_path):
@@ -61,3 +61,20 @@ def test_lockstep_changes_nothing_on_the_memory_bus(tmp_path):
         hub.run(max_time=3.0)
         runs.append((follower.stamps, sim.sim.metrics.trajectory))
     assert runs[0] == runs[1] and runs[0][0]
+
+
+def test_a_step_settles_only_when_every_message_sent_has_been_taken(tmp_path):
+    """A message still on its way (sent by one service, not yet taken by another) keeps the step open."""
+    from schemas import SyncReply
+
+    hub, sim, follower, bus = lockstepped(tmp_path, services=("a", "b"))
+    sim.started, sim._baseline = True, {("b", "sampler/candidates"): 0}
+    answers = iter([
+        [SyncReply(service="a", sent={"sampler/candidates": 3}, clock=sim.sim.time),
+         SyncReply(service="b", taken={"sampler/candidates": 2}, clock=sim.sim.time)],  # one on its way
+        [SyncReply(service="a", sent={"sampler/candidates": 3}, clock=sim.sim.time),
+         SyncReply(service="b", taken={"sampler/candidates": 3}, clock=sim.sim.time)],
+    ])
+    sim.bus.request_each = lambda topic, services, timeout: next(answers)
+    sim._settle()
+    assert sim.counters["lockstep.rounds"] == 2 and sim._baseline == {("b", "sampler/candidates"): 0}

@@ -1,6 +1,9 @@
-"""sge run's view of the simulator's pace: the achieved real-time factor and when to give up."""
+"""sge run's configs and its view of the simulator's pace: the achieved real-time factor, when to give up."""
 
-from app.mission.cli import WallLimit
+import yaml
+
+from app.mission.cli import WallLimit, write_configs
+from app.mission.config import MissionConfig
 from app.mission.live import AchievedRate
 
 
@@ -39,3 +42,19 @@ def test_free_running_missions_have_a_bound_on_the_whole_run():
     assert not wall.reached(50.0)
     clock.t = 101.0
     assert wall.reached(60.0) and "wall-clock limit" in wall.reason
+
+
+def test_a_lockstepped_mission_has_the_simulator_wait_for_every_other_service(tmp_path):
+    def configs(**mission) -> dict[str, dict]:
+        out = tmp_path / str(len(list(tmp_path.iterdir())))
+        write_configs(MissionConfig(results_dir=tmp_path / "run", **mission), out, "tcp/127.0.0.1:7447")
+        return {p.stem: yaml.safe_load(p.read_text()) for p in out.glob("*.yaml")}
+
+    stepped = configs(lockstep=True)
+    assert stepped["sim_bridge"]["lockstep"]["services"] == [
+        "odometry", "segmentation", "sampler", "validator", "planner", "supervisor"]
+    assert stepped["planner"]["solution_limit"] == 1  # the in-memory benchmark's solve
+    free = configs()
+    assert "lockstep" not in free["sim_bridge"] and "solution_limit" not in free["planner"]
+    frontier = configs(lockstep=True, planner="frontier")
+    assert frontier["sim_bridge"]["lockstep"]["services"] == ["odometry", "frontier"]
