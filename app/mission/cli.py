@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import socket
 import sys
 import time
@@ -91,6 +92,7 @@ def main(argv: list[str]) -> int:
                             profile=args.profile)
     out = mission.results_dir
     out.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(out / "state", ignore_errors=True)  # a new mission; saved state serves restarts within it
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     write_configs(mission, out / "config", endpoint)
     log_file = open(out / "services.log", "w")
