@@ -104,7 +104,7 @@ class SimNode(Node):
 
     def _lags(self, replies: dict) -> dict[tuple[str, str], int]:
         """For each service and topic it takes: messages sent on the topic (by all) minus taken (by it)."""
-        sent: Counter[str] = Counter({k.partition(".")[2]: n for k, n in self.counters.items() if k.startswith("published.")})
+        sent = Counter(self._sync_reply().sent)  # this node's own, counted as every node counts them
         for reply in replies.values():
             sent.update(reply.sent)
         return {(name, path): sent[path] - n for name, r in replies.items() for path, n in r.taken.items() if path in sent}

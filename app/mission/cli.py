@@ -78,7 +78,7 @@ def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
         spec = SERVICES[name]
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
         base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
-        run = run_values(mission, spec, mission.results_dir / "state") | (dict(spec.stepped) if mission.lockstep else {})
+        run = run_values(mission, spec, mission.results_dir / "state", stepped=mission.lockstep)
         run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
         values = deep_merge(base or {}, run)
         spec.config_class.load(None, **values)  # fail here, with the reason, rather than in a child process

@@ -22,7 +22,7 @@ def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> Miss
     nodes = []
     for name in mission_services(mission.planner):
         spec = SERVICES[name]
-        values = {**run_values(mission, spec, state_dir), **spec.stepped, **spec.virtual_time}
+        values = {**run_values(mission, spec, state_dir, stepped=True), **spec.virtual_time}
         nodes.append(spec.node_class(hub.bus(), spec.config_class.load(None, **values)))
     hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
     for node in nodes:

@@ -63,10 +63,13 @@ def lockstep_values(mission: MissionConfig) -> dict[str, dict]:
     return {clock: {"lockstep": {"services": [name for name in names if name != clock]}}}
 
 
-def run_values(mission: MissionConfig, spec: ServiceSpec, state_root: Path | None) -> dict:
+def run_values(mission: MissionConfig, spec: ServiceSpec, state_root: Path | None, stepped: bool) -> dict:
     """This mission's values for one service plus the run's own: robot name and folders
-    (``state_root`` None: a service that keeps state keeps none on disk)."""
+    (``state_root`` None: a service that keeps state keeps none on disk), and with ``stepped`` (the
+    simulator steps the mission: in memory, or lock-stepped) the service's values for that."""
     values = deep_merge(service_overrides(mission).get(spec.name, {}), {"robot": mission.robot})
+    if stepped:
+        values.update(spec.stepped)
     if spec.keeps_state:
         values["state_dir"] = None if state_root is None else str(state_root / spec.name)
     if spec.writes_results:
