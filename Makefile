@@ -6,7 +6,7 @@ STAMP := $(VENV)/.sge-installed
 COMPOSE ?= docker compose
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run launch test bench bench-exploration lint up down
+.PHONY: help setup run launch test bench bench-exploration bench-lockstep lint up down
 
 help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-z-]+:.*## / {printf "  make %-18s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -35,6 +35,13 @@ bench: setup ## codec, simulator, sampler and planner benchmarks (results/bench/
 
 bench-exploration: setup ## the exploration benchmark: the paper's tables in the simulator
 	$(SGE) bench exploration
+
+LOCKSTEP_SWEEP := --tables I --worlds campus mine indoor --seeds 3 --budget 600 --planners sge
+
+bench-lockstep: setup ## lock-stepped Zenoh missions against in-memory ones, then beside a busy core (about 1 h)
+	$(SGE) bench exploration $(LOCKSTEP_SWEEP) --out results/bench-lockstep
+	$(SGE) bench exploration $(LOCKSTEP_SWEEP) --transport zenoh --rtf 16 --jobs 2 --out results/bench-lockstep --resume
+	$(SGE) bench exploration $(LOCKSTEP_SWEEP) --transport zenoh --rtf 16 --jobs 2 --load 1 --out results/bench-lockstep-load
 
 lint: setup ## ruff check
 	$(VENV)/bin/ruff check .

@@ -58,8 +58,7 @@ def _service(name: str, module: str, config: str, node: str, **kw) -> ServiceSpe
 # A mission the simulator steps (on the in-memory bus, or lock-stepped over Zenoh) gives the planner
 # a solve that depends on its input alone: one first solution and its seeded polish, not a search
 # cut off by the wall clock; so both transports run the same mission. On the in-memory bus the
-# simulator's bus time is sim time, and it needs no lockstep (every message is handled before the
-# next timer).
+# simulator's bus time is sim time.
 DETERMINISTIC_SOLVER = _frozen({"solution_limit": 1, "first_solution": "PATH_CHEAPEST_ARC"})
 
 SERVICES: dict[str, ServiceSpec] = {
@@ -67,7 +66,7 @@ SERVICES: dict[str, ServiceSpec] = {
     for s in (
         _service("sim_bridge", "sim_bridge", "SimConfig", "SimNode", profile="sim", planners=ALL_PLANNERS,
                  writes_results=True, drives_clock=True,
-                 virtual_time=_frozen({"real_time_factor": 1.0, "lockstep": {"services": []}})),
+                 virtual_time=_frozen({"real_time_factor": 1.0})),
         _service("odometry", "services.odometry", "OdometryConfig", "OdometryNode", planners=ALL_PLANNERS),
         _service("segmentation", "services.segmentation", "SegmentationConfig", "SegmentationNode", planners=SGE_PLANNERS),
         _service("sampler", "services.sampler", "SamplerConfig", "SamplerNode", planners=SGE_PLANNERS),

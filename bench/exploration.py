@@ -41,7 +41,7 @@ def _run_over_zenoh(mission: MissionConfig) -> dict:
     """``sge run`` in a child process; its metrics.json is the result."""
     argv = [sys.executable, "-m", "app.cli", "run", "--world", mission.world, "--seed", str(mission.seed),
             "--planner", mission.planner, "--budget", str(mission.budget_s), "--rtf", str(mission.real_time_factor),
-            "--profile", mission.profile, "--results", str(mission.results_dir), "--lockstep"]
+            "--profile", mission.profile, "--results", str(mission.results_dir), "--lockstep", mission.lockstep]
     argv += [a for name in mission.ablations for a in ("--ablation", name)]
     done = subprocess.run(argv, capture_output=True, text=True)
     metrics = Path(mission.results_dir) / "metrics.json"

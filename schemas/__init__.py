@@ -17,12 +17,12 @@ from schemas.exploration import (
 )
 from schemas.geometry import Pose, Quaternion, Vector3
 from schemas.sensors import CameraInfo, DepthImage, LabelImage, Odometry, PointCloud, PoseStamped, RgbImage
-from schemas.system import ConfigUpdate, Diagnostics, SimClock, SimMetrics, StageTiming, SyncReply
+from schemas.system import ConfigUpdate, Diagnostics, Sequenced, SimClock, SimMetrics, StageTiming, SyncReply
 
 __all__ = [
     "Array", "CameraInfo", "ConfigUpdate", "DecodeError", "DepthImage", "Diagnostics", "ExploredUpdate",
     "HazardPoints", "Header", "LabelImage", "Message", "MissionProgress", "NavGoal", "NavStatus", "Odometry", "Plan",
-    "PointCloud", "Pose", "PoseStamped", "Quaternion", "RelocationGraph", "RgbImage", "SimClock",
-    "SimMetrics", "StageTiming", "SyncReply", "TabooList", "ValidatedWaypoints", "Vector3", "WaypointCandidates",
+    "PointCloud", "Pose", "PoseStamped", "Quaternion", "RelocationGraph", "RgbImage", "Sequenced",
+    "SimClock", "SimMetrics", "StageTiming", "SyncReply", "TabooList", "ValidatedWaypoints", "Vector3", "WaypointCandidates",
     "WaypointEvent", "decode", "encode",
 ]

@@ -20,7 +20,7 @@ from schemas.exploration import (
     WaypointEvent,
 )
 from schemas.sensors import CameraInfo, DepthImage, LabelImage, Odometry, PointCloud, PoseStamped, RgbImage
-from schemas.system import ConfigUpdate, Diagnostics, SimClock, SimMetrics, SyncReply
+from schemas.system import ConfigUpdate, Diagnostics, Sequenced, SimClock, SimMetrics, SyncReply
 
 
 class Stream(Enum):
@@ -69,6 +69,7 @@ PROGRESS = Topic("supervisor/progress", MissionProgress)
 DIAGNOSTICS = Topic("diagnostics", Diagnostics, per_service=True)
 CONFIG = Topic("config", ConfigUpdate, per_service=True)
 SYNC = Topic("sync", SyncReply, per_service=True)  # queried by a lock-stepped simulator
+DELIVER = Topic("deliver", Sequenced, per_service=True)  # queried by a sequencing simulator
 HEALTH = "sge/{robot}/health/{service}"  # liveliness tokens
 
 TOPICS: tuple[Topic, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, Topic))

@@ -42,6 +42,16 @@ class SyncReply(Message):
     clock: float = -1.0  # s, the latest simulator clock it has received (-1: none yet)
 
 
+class Sequenced(Message):
+    """A sequencing simulator's request to a service: handle these messages, in this order, each
+    named by its topic path and its publisher's sequence number on it (waiting up to ``wait_s`` for
+    one still on its way). The answer names, the same way, what the service published meanwhile."""
+
+    SCHEMA: ClassVar[str] = "sge.Sequenced"
+    items: list[tuple[str, int]] = Field(default_factory=list)
+    wait_s: float = 1.0
+
+
 class SimClock(Message):
     SCHEMA: ClassVar[str] = "sge.SimClock"
     real_time_factor: float = 1.0

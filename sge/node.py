@@ -11,8 +11,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from schemas import Diagnostics, Header, StageTiming, SyncReply
-from schemas.keys import CLOCK, CONFIG, DIAGNOSTICS, SYNC
+from schemas import Diagnostics, Header, Sequenced, StageTiming, SyncReply
+from schemas.keys import CLOCK, CONFIG, DELIVER, DIAGNOSTICS, SYNC
 from sge.bus import Bus
 from sge.settings import ServiceSettings
 
@@ -58,6 +58,9 @@ class Node:
         self.counters = bus.counters
         self.timings = StageTimes()
         self._started = bus.now()
+        if config.sequenced:
+            bus.hold(exempt=frozenset({CONFIG.path}))
+            bus.serve_call(DELIVER, self._deliver, service=self.name)
         bus.subscribe(CONFIG, self._on_config, service=self.name)
         self._clock = -1.0
         bus.subscribe(CLOCK, self._on_clock)
@@ -79,6 +82,12 @@ class Node:
                 sent[path] = n
         return SyncReply(header=Header(stamp=self.bus.now()), service=self.name, taken=dict(taken), sent=sent,
                          clock=self._clock)
+
+    def _deliver(self, request: Sequenced) -> Sequenced:
+        """A sequencing simulator's request: handle what it names, answer with what that published."""
+        self.bus.published_since()  # what timers sent in between is not part of the sequence
+        self.bus.handle_held(request.items, request.wait_s)
+        return Sequenced(header=Header(stamp=self._clock), items=self.bus.published_since())
 
     def _on_config(self, msg) -> None:
         try:

@@ -44,6 +44,9 @@ class ServiceSettings(BaseSettings):
     zenoh: ZenohSettings = ZenohSettings()
     diagnostics_period_s: float = 1.0
     log_level: str = "INFO"
+    # Handle messages only when, and in the order, a sequencing simulator says (sge run --lockstep):
+    # the mission then runs as on the in-memory bus, message for message.
+    sequenced: bool = False
 
     @classmethod
     def settings_customise_sources(

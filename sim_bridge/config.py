@@ -1,6 +1,6 @@
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from sge.settings import ServiceSettings, service_config
 
@@ -73,8 +73,14 @@ class LockstepSettings(_Section):
     all of them are alive, and after every step waits until each has handled what the step caused."""
 
     services: list[str] = Field(default_factory=list)  # empty: free-running, as on a real robot
+    # exact: the simulator hands every message to every service in the in-memory bus's order (the
+    # same mission as in memory; services and simulator need ``sequenced: true``). settle: services
+    # handle messages as they come, and each step waits until all has been taken in (faster, but the
+    # order across publishers varies, and with it the mission).
+    order: Literal["exact", "settle"] = "exact"
     reply_timeout_s: float = Field(2.0, gt=0)  # wall clock; a service that does not answer is counted and skipped
     max_rounds: int = Field(50, ge=2)  # queries per step before it goes on unsettled (counted)
+    quiet_s: float = Field(0.2, gt=0)  # wall clock the answers stay alike before the baseline is taken
 
 
 class SimConfig(ServiceSettings):
@@ -97,3 +103,10 @@ class SimConfig(ServiceSettings):
     vehicle: VehicleSettings = VehicleSettings()
     nav: NavSettings = NavSettings()
     lockstep: LockstepSettings = LockstepSettings()
+
+    @model_validator(mode="after")
+    def _sequenced_when_exact(self) -> "SimConfig":
+        if self.lockstep.services and self.lockstep.order == "exact" and not self.sequenced:
+            raise ValueError("lockstep.order exact hands out every message itself: it needs sequenced: true here "
+                             "and in every service it names (or lockstep.order: settle)")
+        return self

@@ -1,11 +1,13 @@
 import logging
+import time
 from collections import Counter
 
-from schemas import HazardPoints, NavGoal
-from schemas.keys import HAZARDS, METRICS, NAV_GOAL, SYNC
+from schemas import HazardPoints, NavGoal, Sequenced
+from schemas.keys import CONFIG, DELIVER, HAZARDS, METRICS, NAV_GOAL, SYNC, TOPICS, Stream
 from sge.bus import Bus
 from sge.node import Node
 from sim_bridge.config import SimConfig
+from sim_bridge.lockstep import Baseline, Item, Sequence
 from sim_bridge.sim import Simulator
 from sim_bridge.world import World
 
@@ -25,7 +27,8 @@ class SimNode(Node):
         self.sim = Simulator(config, world)
         self.finished = False
         self.started = not config.lockstep.services
-        self._baseline: dict[tuple[str, str], int] | None = None  # see _settle
+        self._baseline: Baseline | None = None  # see _settle
+        self._sequence: Sequence | None = None  # see _deliver_all
         bus.subscribe(NAV_GOAL, self.on_goal)
         bus.subscribe(HAZARDS, self.on_hazards)
         bus.serve(METRICS, self.sim.snapshot)
@@ -53,7 +56,7 @@ class SimNode(Node):
         self._publish(out)
         if self.config.lockstep.services:
             with self.timings.stage("lockstep"):
-                self._settle()
+                self._deliver_all() if self._sequence else self._settle()
         if self.sim.finished:
             self.finished = True
             self.log.info("max_sim_time %.1f s reached; results in %s", self.sim.time, self.config.results_dir)
@@ -66,9 +69,53 @@ class SimNode(Node):
                 self.count("lockstep.waiting_to_start", "clock waits for %s to be alive", ", ".join(sorted(missing)),
                            level=logging.INFO)
                 return False
+            if self.config.lockstep.order == "exact":
+                self._sequence = self._subscriptions()
+                if self._sequence is None:
+                    return False
             self.started = True
-            self.log.info("clock starts: %s alive", ", ".join(self.config.lockstep.services))
+            self.log.info("clock starts: %s alive (%s order)", ", ".join(self.config.lockstep.services),
+                          self.config.lockstep.order)
         return True
+
+    def _subscriptions(self) -> Sequence | None:
+        """Who takes which topic, in the in-memory bus's order (the simulator, then the services as
+        listed); None until every service has answered."""
+        lockstep = self.config.lockstep
+        replies = {r.service: r for r in self.bus.request_each(SYNC, lockstep.services, lockstep.reply_timeout_s)}
+        missing = set(lockstep.services) - replies.keys()
+        if missing:
+            self.count("lockstep.waiting_to_start", "clock waits for %s to answer", ", ".join(sorted(missing)),
+                       level=logging.INFO)
+            return None
+        takes = {self.name: self._sync_reply().taken, **{name: replies[name].taken for name in lockstep.services}}
+        subscribers: dict[str, list[str]] = {}
+        for name, taken in takes.items():
+            for path in taken:
+                if path != CONFIG.path:
+                    subscribers.setdefault(path, []).append(name)
+        self.bus.published_since()  # what went out before the clock started is not part of the sequence
+        return Sequence(subscribers, (t.path for t in TOPICS if t.stream is Stream.SENSOR))
+
+    def _deliver_all(self) -> None:
+        """Hand what this step published to its subscribers, and what that published to theirs, in
+        the in-memory bus's order, until nothing is left: the step is then done everywhere."""
+        self._sequence.published(self.bus.published_since())
+        self._sequence.run(self._dispatch)
+
+    def _dispatch(self, service: str, items: list[Item]) -> list[Item]:
+        lockstep = self.config.lockstep
+        self.counters["lockstep.dispatches"] += 1
+        if service == self.name:
+            self.bus.handle_held(items, lockstep.reply_timeout_s)
+            return self.bus.published_since()
+        reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=lockstep.reply_timeout_s / 2), service,
+                              lockstep.reply_timeout_s)
+        if reply is None:
+            self.count(f"lockstep.no_answer.{service}", "%s did not answer within %.1f s: its messages are lost",
+                       service, lockstep.reply_timeout_s)
+            return []
+        return reply.items
 
     def _settle(self) -> None:
         """Ask until every lock-stepped service holds this step's clock and every message sent since
@@ -78,10 +125,11 @@ class SimNode(Node):
         step's last message. What each has taken of a topic lags what all have sent of it by the same
         number as when the clock started (announcements made before everyone had subscribed), so no
         message is still on its way: what the step set off has gone all the way down the pipeline and
-        back. Until that baseline is known, two answers in a row with the same counts stand for it.
+        back. That baseline is taken once the answers have not changed for ``quiet_s`` of wall time
+        (two alike in a row are not enough: a large message can be on its way for several queries).
         """
         lockstep, now = self.config.lockstep, self.sim.time
-        last = None
+        last, quiet_since, behind = None, 0.0, []
         for _ in range(lockstep.max_rounds):
             self.counters["lockstep.rounds"] += 1
             replies = {r.service: r for r in self.bus.request_each(SYNC, lockstep.services, lockstep.reply_timeout_s)}
@@ -92,22 +140,33 @@ class SimNode(Node):
             if missing:
                 self._baseline = None  # a service left or hangs: count afresh once it is back
                 return
-            lags = self._lags(replies)
-            if all(r.clock >= now - 1e-6 for r in replies.values()):
-                if lags == self._baseline or (self._baseline is None and lags == last):
-                    self._baseline = lags
+            lags, sent = self._lags(replies)
+            behind = sorted(name for name, r in replies.items() if r.clock < now - 1e-6)
+            if lags != last:
+                last, quiet_since = lags, time.monotonic()
+            if behind:
+                continue
+            if self._baseline is not None:
+                if self._baseline.holds(lags):
                     return
-            last = lags
-        self.count("lockstep.unsettled", "still busy after %d queries at t=%.1f s: stepping on", lockstep.max_rounds,
-                   self.sim.time)
+            elif time.monotonic() - quiet_since >= lockstep.quiet_s:
+                self._baseline = Baseline(lags, sent)
+                return
+            else:
+                time.sleep(lockstep.quiet_s / 4)
+        moving = behind or (self._baseline.off(lags) if self._baseline else ["answers still changing"])
+        self.count("lockstep.unsettled", "still busy after %d queries at t=%.1f s: stepping on (behind, or off the "
+                   "baseline: %s)", lockstep.max_rounds, self.sim.time, ", ".join(moving))
         self._baseline = None  # what was lost stays lost: count afresh
 
-    def _lags(self, replies: dict) -> dict[tuple[str, str], int]:
-        """For each service and topic it takes: messages sent on the topic (by all) minus taken (by it)."""
+    def _lags(self, replies: dict) -> tuple[dict[tuple[str, str], int], Counter]:
+        """For each service and topic it takes: messages sent on the topic (by all) minus taken (by it);
+        and what all have sent of each topic."""
         sent = Counter(self._sync_reply().sent)  # this node's own, counted as every node counts them
         for reply in replies.values():
             sent.update(reply.sent)
-        return {(name, path): sent[path] - n for name, r in replies.items() for path, n in r.taken.items() if path in sent}
+        lags = {(name, path): sent[path] - n for name, r in replies.items() for path, n in r.taken.items() if path in sent}
+        return lags, sent
 
     def _publish(self, out) -> None:
         for topic, msg in out:
@@ -122,5 +181,7 @@ class SimNode(Node):
         timings = self.timings.summary()
         if "lockstep" in timings:
             t, step = timings["lockstep"], timings["step"]
-            self.log.info("lock-stepped %d steps: %.1f queries a step, waited p50 %.1f ms p95 %.1f ms (step p50 %.1f ms)",
-                          t.count, self.counters["lockstep.rounds"] / max(t.count, 1), t.p50_ms, t.p95_ms, step.p50_ms)
+            asked = self.counters["lockstep.dispatches" if self._sequence else "lockstep.rounds"]
+            self.log.info("lock-stepped %d steps (%s order): %.1f queries a step, waited p50 %.1f ms p95 %.1f ms "
+                          "(step p50 %.1f ms)", t.count, self.config.lockstep.order, asked / max(t.count, 1),
+                          t.p50_ms, t.p95_ms, step.p50_ms)

@@ -56,8 +56,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--ablation", action="append", default=[], choices=sorted(ABLATIONS))
     p.add_argument("--budget", type=float, default=1800.0, help="sim seconds before the mission is stopped")
     p.add_argument("--rtf", type=float, default=4.0, help="the simulator's real-time factor (lock-stepped: at most this)")
-    p.add_argument("--lockstep", action="store_true",
-                   help="the simulator keeps step with the services instead of running on its own timer")
+    p.add_argument("--lockstep", choices=["exact", "settle", "off"], default="exact",
+                   help="exact: the simulator hands every message to the services in the in-memory bus's order "
+                        "(the same mission as in memory); settle: they take messages as they come and each step "
+                        "waits for all; off: it runs on its own timer whether or not they keep up, as on a robot")
     p.add_argument("--profile", choices=["full", "fast"], default="full", help="fast: lighter sensors (benchmarks)")
     p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
     p.add_argument("--robot", default="robot")
@@ -78,7 +80,7 @@ def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
         spec = SERVICES[name]
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
         base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
-        run = run_values(mission, spec, mission.results_dir / "state", stepped=mission.lockstep)
+        run = run_values(mission, spec, mission.results_dir / "state", stepped=mission.stepped)
         run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
         values = deep_merge(base or {}, run)
         spec.config_class.load(None, **values)  # fail here, with the reason, rather than in a child process
@@ -110,7 +112,7 @@ def main(argv: list[str]) -> int:
 
     bus = ZenohBus(mission.robot, ZenohSettings(mode="peer", connect=[endpoint], listen=["tcp/127.0.0.1:0"]))
     monitor, probe = Monitor(bus), LatencyProbe(bus)
-    wall = WallLimit(STALL_S, per_step=True) if mission.lockstep else \
+    wall = WallLimit(STALL_S, per_step=True) if mission.stepped else \
         WallLimit(mission.budget_s / mission.real_time_factor * 2 + 120, per_step=False)
     reason = ""
     try:

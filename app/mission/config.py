@@ -20,10 +20,17 @@ class MissionConfig(BaseModel):
     budget_s: float = 1800.0  # sim time
     profile: Profile = "full"  # "fast": lighter sensors for benchmark sweeps (see variants.PROFILES)
     real_time_factor: float = 4.0  # Zenoh runs only, a cap when lock-stepped; the in-memory bus runs as fast as it can
-    lockstep: bool = False  # Zenoh runs only: the simulator keeps step with the services (else free-running)
+    # Zenoh runs only: the simulator keeps step with the services, "exact" in the in-memory bus's order
+    # (the same mission), "settle" as messages come (sim_bridge.config.LockstepSettings); "off": it runs
+    # on its own timer, as a real robot's sensors do
+    lockstep: Literal["exact", "settle", "off"] = "exact"
     results_dir: Path = Path("results/mission")
     robot: str = "robot"
     overrides: dict[str, dict] = Field(default_factory=dict)  # service -> config values
+
+    @property
+    def stepped(self) -> bool:
+        return self.lockstep != "off"
 
     @property
     def label(self) -> str:

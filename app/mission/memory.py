@@ -17,6 +17,7 @@ log = logging.getLogger("sge.mission")
 def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> MissionRecord:
     """``state_dir`` None: services keep no state on disk (nothing restarts in one process, and a
     benchmark sweep should not spend its time on fsync)."""
+    mission = mission.model_copy(update={"lockstep": "off"})  # one process, one order: in step already
     hub = MemoryHub(mission.robot)
     monitor = Monitor(hub.bus())  # first, so that it hears what the services announce as they start
     nodes = []
@@ -24,7 +25,9 @@ def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> Miss
         spec = SERVICES[name]
         values = {**run_values(mission, spec, state_dir, stepped=True), **spec.virtual_time}
         nodes.append(spec.node_class(hub.bus(), spec.config_class.load(None, **values)))
-    hub.run(until=lambda: monitor.complete, max_time=mission.budget_s)
+    sim = next(node for node in nodes if SERVICES[node.name].drives_clock)
+    # until the simulator's own budget is spent, as over Zenoh: the step at t = budget included
+    hub.run(until=lambda: monitor.complete or sim.finished, max_time=mission.budget_s + 1.0)
     for node in nodes:
         node.close()
     hub.drain()

@@ -45,7 +45,7 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
                        "max_sim_time": mission.budget_s},
         "sampler": {"seed": mission.seed},
     }
-    if mission.lockstep:
+    if mission.stepped:
         out = deep_merge(out, lockstep_values(mission))
     out = deep_merge(out, PROFILES[mission.profile])
     out = deep_merge(out, PLANNERS[mission.planner])
@@ -57,10 +57,14 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
 
 
 def lockstep_values(mission: MissionConfig) -> dict[str, dict]:
-    """The simulator keeps step with every other service of the mission."""
+    """The simulator keeps step with every other service of the mission; in the exact order, every
+    service (the simulator too) handles messages only when the simulator says."""
     names = mission_services(mission.planner)
     clock = next(name for name in names if SERVICES[name].drives_clock)
-    return {clock: {"lockstep": {"services": [name for name in names if name != clock]}}}
+    out = {clock: {"lockstep": {"services": [name for name in names if name != clock], "order": mission.lockstep}}}
+    if mission.lockstep == "exact":
+        out = deep_merge(out, {name: {"sequenced": True} for name in names})
+    return out
 
 
 def run_values(mission: MissionConfig, spec: ServiceSpec, state_root: Path | None, stepped: bool) -> dict:

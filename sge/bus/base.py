@@ -58,6 +58,11 @@ class Bus(ABC):
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
         """Subscribe; ``service=None`` on a per-service topic subscribes to every service."""
 
+    def _subscribed(self, topic: Topic) -> None:
+        """Count the topic as taken from the start (zero so far): a lock-stepped simulator then knows
+        to wait for its first message too."""
+        self.counters[f"received.{topic.path}"] += 0
+
     @abstractmethod
     def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
               when_idle: bool = False) -> None:
@@ -70,6 +75,30 @@ class Bus(ABC):
     def request_each(self, topic: Topic, services: list[str], timeout: float = 1.0) -> list[Message]:
         """``request`` of a per-service topic from each of these services (at once, where the transport can)."""
         return [msg for service in services for msg in self.request(topic, timeout, service)]
+
+    # Sequenced delivery, for a simulator that decides the order in which every service handles every
+    # message (the in-memory bus's order, over a transport); only a transport between processes has it.
+
+    def hold(self, exempt: frozenset[str] = frozenset()) -> None:
+        """From now on keep every arriving message (but on the ``exempt`` topic paths) until ``handle_held``."""
+        raise NotImplementedError(f"{type(self).__name__} delivers in one order already")
+
+    def handle_held(self, items: list[tuple[str, int]], wait_s: float) -> None:
+        """Handle these held messages (topic path, publisher's sequence number) in order, waiting up to
+        ``wait_s`` for one still on its way; older ones on the same path are dropped (overwritten)."""
+        raise NotImplementedError(f"{type(self).__name__} delivers in one order already")
+
+    def published_since(self) -> list[tuple[str, int]]:
+        """While holding: (topic path, sequence number) of each message published since the last call."""
+        raise NotImplementedError(f"{type(self).__name__} delivers in one order already")
+
+    def call(self, topic: Topic, msg: Message, service: str, timeout: float) -> Message | None:
+        """Query one service with a message; its answer, or None."""
+        raise NotImplementedError(f"{type(self).__name__} has no calls")
+
+    def serve_call(self, topic: Topic, handler: Callable[[Message], Message], service: str) -> None:
+        """Answer ``call``s on the topic's key with ``handler(request)``."""
+        raise NotImplementedError(f"{type(self).__name__} has no calls")
 
     @abstractmethod
     def declare_alive(self, service: str) -> None:

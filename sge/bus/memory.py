@@ -143,6 +143,7 @@ class MemoryBus(Bus):
         self.hub.publish(self.key(topic, service), topic, encode(msg))
 
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
+        self._subscribed(topic)
         self.hub.subscribe(_Subscription(self.key(topic, service), topic, handler, self))
 
     def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,

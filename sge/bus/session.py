@@ -3,7 +3,9 @@
 Zenoh callbacks only hand bytes to an inbox; handlers run in ``spin``. Sensor streams keep the latest
 sample per subscription (a ring of one, latest wins) and are published with congestion control DROP;
 control streams are a FIFO drained in order and published with BLOCK, so goals, plans and taboo
-updates are never lost.
+updates are never lost. Every publication carries its sequence number on its topic from this bus
+(an attachment), by which a sequencing simulator names it: a bus that ``hold``s keeps what arrives
+until ``handle_held`` is told which messages to handle, in which order.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from __future__ import annotations
 import heapq
 import itertools
 import json
+import logging
+import struct
 import threading
 import time
 from collections import deque
@@ -26,6 +30,8 @@ from sge.bus.base import Bus, Handler
 from sge.settings import ZenohSettings
 
 TransportError = zenoh.ZError  # what opening a session or a query raises
+_SEQ = struct.Struct("<Q")  # a publication's attachment: its sequence number on its topic, from this bus
+log = logging.getLogger("sge.bus")
 
 
 def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
@@ -84,6 +90,9 @@ class ZenohBus(Bus):
         self._seq = itertools.count()
         self._presence_handlers: list[Callable[[str, bool], None]] = []
         self._presence_sub = None
+        self._held: dict[str, dict[int, tuple[_Subscription, str, bytes]]] | None = None  # see hold()
+        self._exempt: frozenset[str] = frozenset()
+        self._published: list[tuple[str, int]] = []
 
     def _post(self, work: Callable[[], None]) -> None:
         with self._cv:
@@ -95,8 +104,11 @@ class ZenohBus(Bus):
         pub = self._publishers.get(key)
         if pub is None:
             pub = self._publishers[key] = self.session.declare_publisher(key, **_QOS[topic.stream])
-        pub.put(encode_into(msg, self._buffer))
-        self.counters[f"published.{topic.path}"] += 1
+        seq = self.counters[f"published.{topic.path}"] + 1
+        pub.put(encode_into(msg, self._buffer), attachment=_SEQ.pack(seq))
+        self.counters[f"published.{topic.path}"] = seq
+        if self._held is not None:
+            self._published.append((topic.path, seq))
 
     def _buffer(self, size: int) -> bytearray | shm.ZShmMut:
         """Where a message of ``size`` bytes is encoded: SHM when large and available, else plain bytes."""
@@ -114,6 +126,7 @@ class ZenohBus(Bus):
         return buffer
 
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
+        self._subscribed(topic)
         sub = _Subscription(topic, handler)
 
         def deliver(key: str, payload: bytes) -> None:
@@ -123,6 +136,9 @@ class ZenohBus(Bus):
 
         def on_sample(sample: zenoh.Sample) -> None:
             key, payload = str(sample.key_expr), sample.payload.to_bytes()
+            if self._held is not None and topic.path not in self._exempt:
+                self._keep(sub, key, payload, sample.attachment)
+                return
             if topic.stream is Stream.CONTROL:
                 self._post(lambda: deliver(key, payload))
                 return
@@ -136,6 +152,57 @@ class ZenohBus(Bus):
 
         sub.deliver = deliver
         self._entities.append(self.session.declare_subscriber(self.key(topic, service), on_sample))
+
+    def hold(self, exempt: frozenset[str] = frozenset()) -> None:
+        self._held, self._exempt = {}, exempt
+
+    def _keep(self, sub: _Subscription, key: str, payload: bytes, attachment) -> None:
+        if attachment is None:
+            self.counters[f"dropped.unsequenced.{sub.topic.path}"] += 1
+            return
+        (seq,) = _SEQ.unpack(attachment.to_bytes())
+        with self._cv:
+            self._held.setdefault(sub.topic.path, {})[seq] = (sub, key, payload)
+            self._cv.notify_all()
+
+    def handle_held(self, items: list[tuple[str, int]], wait_s: float) -> None:
+        for path, seq in items:
+            end = time.monotonic() + wait_s
+            with self._cv:
+                held = self._held.setdefault(path, {})
+                while seq not in held and self._cv.wait(max(end - time.monotonic(), 0)):
+                    pass
+                found = held.pop(seq, None)
+                for older in [s for s in held if s < seq]:
+                    del held[older]
+                    self.counters[f"overwritten.{path}"] += 1
+            if found is None:
+                self.counters[f"dropped.never_arrived.{path}"] += 1
+                log.warning("message %d on %s did not arrive within %.1f s", seq, path, wait_s)
+                continue
+            sub, key, payload = found
+            sub.deliver(key, payload)
+
+    def published_since(self) -> list[tuple[str, int]]:
+        out, self._published = self._published, []
+        return out
+
+    def call(self, topic: Topic, msg: Message, service: str, timeout: float) -> Message | None:
+        replies = self._replies(topic, [self.session.get(self.key(topic, service), payload=encode(msg), timeout=timeout)])
+        return replies[0] if replies else None
+
+    def serve_call(self, topic: Topic, handler: Callable[[Message], Message], service: str) -> None:
+        key = self.key(topic, service)
+
+        def answer(query: zenoh.Query) -> None:
+            request = None if query.payload is None else self._decode(topic, key, query.payload.to_bytes())
+            if request is not None:
+                query.reply(key, encode(handler(request)))
+
+        def on_query(query: zenoh.Query) -> None:
+            self._post(lambda: answer(query))
+
+        self._entities.append(self.session.declare_queryable(key, on_query))
 
     def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
               when_idle: bool = False) -> None:

@@ -78,6 +78,8 @@ def for_type(tp: Any, metadata: list[Any]) -> st.SearchStrategy:
         return st.lists(for_type(args[0], []), max_size=3)
     if origin is dict:
         return st.dictionaries(st.text(max_size=8), for_type(args[1], []), max_size=3)
+    if origin is tuple:
+        return st.tuples(*(for_type(a, []) for a in args))
     if tp is type(None):
         return st.none()
     if tp is Any:
@@ -119,6 +121,8 @@ def example_value(tp: Any, metadata: list[Any], salt: int) -> Any:
         return [example_value(args[0], [], salt + i) for i in range(2)]
     if origin is dict:
         return {f"k{i}": example_value(args[1], [], salt + i) for i in range(2)}
+    if origin is tuple:
+        return tuple(example_value(a, [], salt + i) for i, a in enumerate(args))
     if tp is Any:
         return {"n": salt, "x": [1.5, None, "s"]}
     if tp is bool:

@@ -16,24 +16,27 @@ SIM_SECONDS = 4.0  # 20 scans at 5 Hz
 WORK_S = 0.1  # per scan, in the follower
 
 
-def run(tmp_path: Path, spawn, router: int, lockstep: bool) -> tuple[dict, float]:
-    follower_cfg = loopback_config(tmp_path / "follower.yaml", router, work_s=WORK_S, out=str(tmp_path / "follower.json"))
+def run(tmp_path: Path, spawn, router: int, lockstep: str | None) -> tuple[dict, float]:
+    sequenced = lockstep == "exact"
+    follower_cfg = loopback_config(tmp_path / "follower.yaml", router, work_s=WORK_S, out=str(tmp_path / "follower.json"),
+                                   sequenced=sequenced)
     sim_cfg = loopback_config(
         tmp_path / "sim.yaml", router, world="box", real_time_factor=40.0, max_sim_time=SIM_SECONDS,
         camera_enabled=False, explorable_volume=False, results_dir=str(tmp_path / "sim"), cache_dir=str(tmp_path / "cache"),
-        lidar={"columns": 90}, lockstep={"services": ["follower"] if lockstep else []},
+        lidar={"columns": 90}, sequenced=sequenced,
+        lockstep={"services": ["follower"], "order": lockstep} if lockstep else {"services": []},
     )  # fmt: skip
     def start_sim():
         return spawn([PY, "-m", "sim_bridge", "--config", str(sim_cfg), "--max-seconds", "60"],
                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
     started = time.monotonic()
-    if lockstep:  # the simulator is up first: its clock must wait for the follower
+    if lockstep is not None:  # the simulator is up first: its clock must wait for the follower
         sim = start_sim()
         time.sleep(1.5)
     follower = spawn([PY, str(HERE / "slow_follower.py"), "--config", str(follower_cfg), "--max-seconds", "60"],
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    if not lockstep:  # the follower is up first, so that it could see every scan
+    if lockstep is None:  # the follower is up first, so that it could see every scan
         assert wait_until(lambda: healthy("follower", follower_cfg), 30)
         sim = start_sim()
     results = tmp_path / "sim" / "metrics.json"
@@ -46,8 +49,9 @@ def run(tmp_path: Path, spawn, router: int, lockstep: bool) -> tuple[dict, float
     return json.loads((tmp_path / "follower.json").read_text()), elapsed
 
 
-def test_lockstep_waits_for_the_slow_service_and_it_misses_no_scan(tmp_path, spawn, router):
-    follower, elapsed = run(tmp_path, spawn, router, lockstep=True)
+@pytest.mark.parametrize("order", ["exact", "settle"])
+def test_lockstep_waits_for_the_slow_service_and_it_misses_no_scan(tmp_path, spawn, router, order):
+    follower, elapsed = run(tmp_path, spawn, router, lockstep=order)
     stamps = follower["stamps"]
     assert stamps[0] == pytest.approx(0.2)  # the first scan: the clock did not run before the follower was up
     assert len(stamps) == round(SIM_SECONDS * 5)  # every scan of the run, one after the other
@@ -56,5 +60,5 @@ def test_lockstep_waits_for_the_slow_service_and_it_misses_no_scan(tmp_path, spa
 
 
 def test_free_running_the_slow_service_misses_scans(tmp_path, spawn, router):
-    follower, _ = run(tmp_path, spawn, router, lockstep=False)
+    follower, _ = run(tmp_path, spawn, router, lockstep=None)
     assert len(follower["stamps"]) < round(SIM_SECONDS * 5) - 2

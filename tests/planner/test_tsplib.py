@@ -99,3 +99,21 @@ def test_cli_reports_bad_files(capsys, tmp_path):
 def test_distances_are_symmetric_integers():
     d = read_instance(TSPLIB / "berlin52.tsp").distances()
     assert d.dtype == np.int64 and (d == d.T).all() and (np.diag(d) == 0).all()
+
+
+def test_cli_bench_reports_every_instance_against_its_optimum(capsys):
+    assert cli.main(["bench", str(TSPLIB), "--closed", "--solution-limit", "30"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    optima = read_optima(TSPLIB / "optimal-lengths.txt")
+    rows = {line.split()[0]: dict(f.split("=") for f in line.split()[1:]) for line in lines[:-1]}
+    assert rows.keys() == optima.keys()
+    assert all(int(r["length"]) >= optima[name] for name, r in rows.items())  # no tour beats the optimum
+    gaps = [float(r["gap"].rstrip("%")) for r in rows.values()]
+    last = dict(f.split("=") for f in lines[-1].split())
+    assert float(last["worst_gap"]) == max(gaps) and last["instances"] == str(len(optima))
+
+
+def test_cli_bench_needs_instances_with_optima(capsys, tmp_path):
+    (tmp_path / "optimal-lengths.txt").write_text("absent : 10\n")
+    assert cli.main(["bench", str(tmp_path)]) == 2
+    assert "no *.tsp" in capsys.readouterr().err

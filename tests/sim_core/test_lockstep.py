@@ -1,11 +1,15 @@
-"""The lock-stepped simulator on the in-memory bus: the clock waits for its services, then for each
-step to settle; a service that goes away is counted and stepped without."""
+"""The lock-stepped simulator (settle order) on the in-memory bus: the clock waits for its services,
+then for each step to settle; a service that goes away is counted and stepped without. (The exact
+order needs a transport between processes: tests/system/test_exact_lockstep.py.)"""
+
+from collections import Counter
 
 from schemas import PointCloud
 from schemas.keys import LIDAR
 from sge.bus import MemoryHub
 from sge.node import Node
 from sge.settings import ServiceSettings
+from sim_bridge.lockstep import Baseline
 from sim_bridge.node import SimNode
 from sim_bridge.worlds import make_world
 
@@ -26,7 +30,7 @@ class Follower(Node):
 
 def lockstepped(tmp_path, services=("follower",)):
     hub = MemoryHub()
-    config = sim_config(tmp_path, lockstep={"services": list(services)}, lidar={"columns": 90})
+    config = sim_config(tmp_path, lockstep={"services": list(services), "order": "settle"}, lidar={"columns": 90})
     sim = SimNode(hub.bus(), config, make_world("box", 0, size=20.0))
     follower_bus = hub.bus()
     return hub, sim, Follower(follower_bus), follower_bus
@@ -68,7 +72,7 @@ def test_a_step_settles_only_when_every_message_sent_has_been_taken(tmp_path):
     from schemas import SyncReply
 
     hub, sim, follower, bus = lockstepped(tmp_path, services=("a", "b"))
-    sim.started, sim._baseline = True, {("b", "sampler/candidates"): 0}
+    sim.started, sim._baseline = True, Baseline({("b", "sampler/candidates"): 0}, Counter())
     answers = iter([
         [SyncReply(service="a", sent={"sampler/candidates": 3}, clock=sim.sim.time),
          SyncReply(service="b", taken={"sampler/candidates": 2}, clock=sim.sim.time)],  # one on its way
@@ -77,4 +81,13 @@ def test_a_step_settles_only_when_every_message_sent_has_been_taken(tmp_path):
     ])
     sim.bus.request_each = lambda topic, services, timeout: next(answers)
     sim._settle()
-    assert sim.counters["lockstep.rounds"] == 2 and sim._baseline == {("b", "sampler/candidates"): 0}
+    assert sim.counters["lockstep.rounds"] == 2 and sim.counters["lockstep.unsettled"] == 0
+
+
+def test_a_topic_first_taken_after_the_baseline_must_be_taken_in_full():
+    """What was sent on it before the baseline was missed; what was sent since must all be taken."""
+    base = Baseline({("b", "x"): 1}, Counter({"x": 4, "y": 2}))
+    assert base.holds({("b", "x"): 1})
+    assert not base.holds({("b", "x"): 1, ("c", "y"): 3})  # a y sent since, not yet taken by c
+    assert base.holds({("b", "x"): 1, ("c", "y"): 2})
+    assert base.off({("b", "x"): 2, ("c", "y"): 3}) == ["b x +1", "c y +1"]

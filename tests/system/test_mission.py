@@ -14,15 +14,15 @@ from app.mission.memory import run_in_memory
 from app.mission.report import summary
 
 WORLD, SEED, BUDGET = "box", 0, 480.0  # completes in about 375 s (it looks around from places 3 m apart)
-COVERAGE_TOLERANCE = 10.0  # percentage points: Zenoh runs are not bit-identical (wall-clock timing of solves)
+COVERAGE_TOLERANCE = 10.0  # percentage points: free-running, Zenoh runs are not bit-identical (wall-clock timing)
 
 
 @pytest.mark.system
-def test_distributed_mission_completes_like_the_in_memory_run(tmp_path: Path) -> None:
+def test_free_running_distributed_mission_completes_like_the_in_memory_run(tmp_path: Path) -> None:
     results = tmp_path / "zenoh"
     run = subprocess.run(
         [sys.executable, "-m", "app.cli", "run", "--world", WORLD, "--seed", str(SEED), "--budget", str(BUDGET),
-         "--rtf", "4", "--results", str(results)],
+         "--rtf", "4", "--lockstep", "off", "--results", str(results)],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr[-3000:]
@@ -37,3 +37,23 @@ def test_distributed_mission_completes_like_the_in_memory_run(tmp_path: Path) ->
     assert memory["complete"]
     assert abs(zenoh["coverage"] - memory["coverage"]) <= COVERAGE_TOLERANCE, (zenoh["coverage"], memory["coverage"])
     assert zenoh["latency"]["frames_measured"] > 0
+
+
+@pytest.mark.system
+def test_exactly_lockstepped_mission_over_zenoh_is_the_in_memory_mission(tmp_path: Path) -> None:
+    """Every message handed out in the in-memory bus's order: the same robot path, step for step."""
+    world, budget = "campus", 40.0
+    results = tmp_path / "zenoh"
+    run = subprocess.run(
+        [sys.executable, "-m", "app.cli", "run", "--world", world, "--budget", str(budget), "--profile", "fast",
+         "--lockstep", "exact", "--rtf", "20", "--results", str(results)],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr[-3000:]
+    mission = MissionConfig(world=world, budget_s=budget, profile="fast", results_dir=tmp_path / "memory")
+    run_in_memory(mission)
+    zenoh_path = (results / "sim" / "trajectory.csv").read_text().splitlines()
+    memory_path = (tmp_path / "memory" / "sim" / "trajectory.csv").read_text().splitlines()
+    steps = min(len(zenoh_path), len(memory_path))
+    assert steps >= budget / 0.1 and zenoh_path[:steps] == memory_path[:steps]
+    assert float(memory_path[steps - 1].split(",")[5]) >= 0 and len({line.split(",")[1] for line in memory_path}) > 10  # it moved

@@ -50,11 +50,14 @@ def test_a_lockstepped_mission_has_the_simulator_wait_for_every_other_service(tm
         write_configs(MissionConfig(results_dir=tmp_path / "run", **mission), out, "tcp/127.0.0.1:7447")
         return {p.stem: yaml.safe_load(p.read_text()) for p in out.glob("*.yaml")}
 
-    stepped = configs(lockstep=True)
+    stepped = configs(lockstep="exact")
     assert stepped["sim_bridge"]["lockstep"]["services"] == [
         "odometry", "segmentation", "sampler", "validator", "planner", "supervisor"]
     assert stepped["planner"]["solution_limit"] == 1  # the in-memory benchmark's solve
-    free = configs()
+    assert all(values["sequenced"] for values in stepped.values())  # the simulator hands out every message
+    settled = configs(lockstep="settle")
+    assert settled["sim_bridge"]["lockstep"]["order"] == "settle" and not any("sequenced" in v for v in settled.values())
+    free = configs(lockstep="off")
     assert "lockstep" not in free["sim_bridge"] and "solution_limit" not in free["planner"]
-    frontier = configs(lockstep=True, planner="frontier")
+    frontier = configs(lockstep="exact", planner="frontier")
     assert frontier["sim_bridge"]["lockstep"]["services"] == ["odometry", "frontier"]

@@ -1,0 +1,41 @@
+"""The sequencer keeps the in-memory hub's delivery FIFO: control messages one entry each, a sensor
+subscription one waiting entry that takes its newest sample, a service's run of entries in one go."""
+
+from sim_bridge.lockstep import Sequence
+
+
+def record(replies: dict):
+    """A dispatch that logs what each service is handed and answers from ``replies``."""
+    log = []
+
+    def dispatch(service, items):
+        log.append((service, items))
+        return [out for item in items for out in replies.get((service, item), [])]
+
+    return log, dispatch
+
+
+def test_control_messages_each_get_an_entry_and_subscribers_go_in_their_order():
+    seq = Sequence({"plan": ["supervisor", "monitor"]}, sensor_paths=[])
+    seq.published([("plan", 1), ("plan", 2)])
+    log, dispatch = record({})
+    seq.run(dispatch)
+    assert log == [("supervisor", [("plan", 1)]), ("monitor", [("plan", 1)]),
+                   ("supervisor", [("plan", 2)]), ("monitor", [("plan", 2)])]
+
+
+def test_a_waiting_sensor_entry_takes_the_newest_sample():
+    seq = Sequence({"lidar": ["odometry"]}, sensor_paths=["lidar"])
+    seq.published([("lidar", 1), ("lidar", 2)])
+    log, dispatch = record({})
+    seq.run(dispatch)
+    assert log == [("odometry", [("lidar", 2)])] and seq.overwritten == 1
+
+
+def test_what_a_service_publishes_joins_the_end_and_a_run_goes_in_one_dispatch():
+    seq = Sequence({"rgb": ["seg"], "depth": ["seg", "sampler"], "labels": ["sampler"]}, sensor_paths=["rgb", "depth"])
+    seq.published([("rgb", 1), ("depth", 1)])
+    log, dispatch = record({("seg", ("rgb", 1)): [("labels", 1)]})
+    seq.run(dispatch)
+    assert log == [("seg", [("rgb", 1), ("depth", 1)]), ("sampler", [("depth", 1), ("labels", 1)])]
+    assert seq.delivered == 4
