@@ -78,7 +78,10 @@ class LockstepSettings(_Section):
     # handle messages as they come, and each step waits until all has been taken in (faster, but the
     # order across publishers varies, and with it the mission).
     order: Literal["exact", "settle"] = "exact"
-    reply_timeout_s: float = Field(2.0, gt=0)  # wall clock; a service that does not answer is counted and skipped
+    reply_timeout_s: float = Field(2.0, gt=0)  # settle: wall clock; a service that does not answer is counted and skipped
+    # exact: wall clock a service may take over what it is handed (its first frame may compile for
+    # seconds); one that takes longer is counted and its messages are lost
+    call_timeout_s: float = Field(60.0, gt=0)
     max_rounds: int = Field(50, ge=2)  # queries per step before it goes on unsettled (counted)
     quiet_s: float = Field(0.2, gt=0)  # wall clock the answers stay alike before the baseline is taken
 

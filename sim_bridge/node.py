@@ -106,14 +106,14 @@ class SimNode(Node):
     def _dispatch(self, service: str, items: list[Item]) -> list[Item]:
         lockstep = self.config.lockstep
         self.counters["lockstep.dispatches"] += 1
+        wait_s = lockstep.call_timeout_s / 4  # for a message still on its way to the service
         if service == self.name:
-            self.bus.handle_held(items, lockstep.reply_timeout_s)
+            self.bus.handle_held(items, wait_s)
             return self.bus.published_since()
-        reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=lockstep.reply_timeout_s / 2), service,
-                              lockstep.reply_timeout_s)
+        reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=wait_s), service, lockstep.call_timeout_s)
         if reply is None:
             self.count(f"lockstep.no_answer.{service}", "%s did not answer within %.1f s: its messages are lost",
-                       service, lockstep.reply_timeout_s)
+                       service, lockstep.call_timeout_s)
             return []
         return reply.items
 

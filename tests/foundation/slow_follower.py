@@ -20,6 +20,7 @@ class FollowerConfig(ServiceSettings):
     model_config = service_config("follower")
 
     work_s: float = 0.1
+    first_work_s: float = 0.0  # the first scan takes this long instead (a service compiling on first use)
     out: Path = Path("follower.json")
 
 
@@ -32,7 +33,8 @@ class FollowerNode(Node):
         bus.subscribe(LIDAR, self.on_scan)
 
     def on_scan(self, scan: PointCloud) -> None:
-        time.sleep(self.config.work_s)  # the work a slow service does with a scan
+        first = not self.stamps and self.config.first_work_s > 0
+        time.sleep(self.config.first_work_s if first else self.config.work_s)  # the work a slow service does
         self.stamps.append(scan.stamp)
 
     def close(self) -> None:
