@@ -62,7 +62,7 @@ class SolverSettings(BaseModel):
     warm_share: float = Field(1.0, gt=0, le=1)
     # The compiled polish (polish.py) on the search's result: this share of the time limit is kept
     # from the search for it (0: no polish); in solution_limit mode it runs polish_kicks kicks instead.
-    polish_share: float = Field(0.3, ge=0, lt=1)
+    polish_share: float = Field(0.6, ge=0, lt=1)
     polish_kicks: int = Field(60, ge=0)
     polish_neighbours: int = Field(12, ge=1)
     polish_seed: int = 0
