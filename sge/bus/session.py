@@ -157,10 +157,16 @@ class ZenohBus(Bus):
         self._held, self._exempt = {}, exempt
 
     def _keep(self, sub: _Subscription, key: str, payload: bytes, attachment) -> None:
-        if attachment is None:
-            self.counters[f"dropped.unsequenced.{sub.topic.path}"] += 1
+        """Keep a sample under its sequence number; one without a valid number can never be asked for."""
+        try:
+            (seq,) = _SEQ.unpack(attachment.to_bytes())
+        except (AttributeError, struct.error):
+            counter = f"dropped.unsequenced.{sub.topic.path}"
+            self.counters[counter] += 1
+            if str(self.counters[counter]).rstrip("0") == "1":  # 1st, 10th, 100th...
+                log.warning("dropped a message on %s without a sequence number: a sequenced bus needs one [%s #%d]",
+                            key, counter, self.counters[counter])
             return
-        (seq,) = _SEQ.unpack(attachment.to_bytes())
         with self._cv:
             self._held.setdefault(sub.topic.path, {})[seq] = (sub, key, payload)
             self._cv.notify_all()

@@ -1,11 +1,13 @@
 """Two real processes exchange every schema over Zenoh on 127.0.0.1 with multicast scouting off."""
 
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
 
-from schemas.keys import TOPICS
+from schemas import Header, SimClock, encode
+from schemas.keys import CLOCK, TOPICS
 from sge.bus.session import ZenohBus
 from sge.settings import ZenohSettings
 
@@ -35,3 +37,29 @@ def test_every_schema_crosses_between_two_processes(spawn):
     for i, topic in enumerate(TOPICS):
         assert received[topic.path] == example(topic.model, salt=i), topic.path
     assert not any(k.startswith("dropped") for k in bus.counters)
+
+
+@pytest.mark.integration
+def test_a_holding_bus_handles_only_what_it_is_told_by_sequence_number():
+
+    port = free_port()
+    held = ZenohBus("robot", ZenohSettings(mode="peer", listen=[f"tcp/127.0.0.1:{port}"]))
+    sender = ZenohBus("robot", ZenohSettings(mode="peer", connect=[f"tcp/127.0.0.1:{port}"]))
+    got: list[float] = []
+    try:
+        held.hold()
+        held.subscribe(CLOCK, lambda msg: got.append(msg.stamp))
+        time.sleep(1.0)  # the subscription reaches the sender
+        for stamp in (1.0, 2.0, 3.0):
+            sender.publish(CLOCK, SimClock(header=Header(stamp=stamp)))
+        sender.session.put(CLOCK.key("robot"), encode(SimClock()))  # no sequence number: cannot be named
+        held.spin(lambda: False, max_seconds=0.5)
+        assert got == []  # nothing is handled until the simulator says
+        held.handle_held([(CLOCK.path, 2)], wait_s=5.0)
+        assert got == [2.0] and held.counters[f"overwritten.{CLOCK.path}"] == 1  # the older one is dropped
+        held.handle_held([(CLOCK.path, 9)], wait_s=0.2)  # never sent
+        assert got == [2.0] and held.counters[f"dropped.never_arrived.{CLOCK.path}"] == 1
+        assert held.counters[f"dropped.unsequenced.{CLOCK.path}"] == 1
+    finally:
+        held.close()
+        sender.close()
