@@ -1,6 +1,6 @@
 """The lock-stepped simulator (settle order) on the in-memory bus: the clock waits for its services,
 then for each step to settle; a service that goes away is counted and stepped without. (The exact
-order needs a transport between processes: tests/system/test_exact_lockstep.py.)"""
+order needs a transport between processes: tests/foundation/test_lockstep.py, tests/system/test_mission.py.)"""
 
 from collections import Counter
 
