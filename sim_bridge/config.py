@@ -75,10 +75,12 @@ class LockstepSettings(_Section):
     services: list[str] = Field(default_factory=list)  # empty: free-running, as on a real robot
     # exact: the simulator hands every message to every service in the in-memory bus's order (the
     # same mission as in memory; services and simulator need ``sequenced: true``). settle: services
-    # handle messages as they come, and each step waits until all has been taken in (faster, but the
-    # order across publishers varies, and with it the mission).
+    # handle messages as they come, and each step waits until all has been taken in (fewer queries a
+    # step, but the order across publishers varies, and with it the mission).
     order: Literal["exact", "settle"] = "exact"
-    reply_timeout_s: float = Field(2.0, gt=0)  # settle: wall clock; a service that does not answer is counted and skipped
+    # wall clock for a sync query (every settle round; the exact order's start); a service that does
+    # not answer is counted and skipped
+    reply_timeout_s: float = Field(2.0, gt=0)
     # exact: wall clock a service may take over what it is handed (its first frame may compile for
     # seconds); one that takes longer is counted and its messages are lost
     call_timeout_s: float = Field(60.0, gt=0)
