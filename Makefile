@@ -6,7 +6,7 @@ STAMP := $(VENV)/.sge-installed
 COMPOSE ?= docker compose
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run launch test bench bench-exploration bench-lockstep lint up down
+.PHONY: help setup run launch test bench bench-exploration bench-lockstep bench-seg seg-weights certs lint up down
 
 help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-z-]+:.*## / {printf "  make %-18s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -42,6 +42,19 @@ bench-lockstep: setup ## lock-stepped Zenoh missions against in-memory ones, the
 	$(SGE) bench exploration $(LOCKSTEP_SWEEP) --out results/bench-lockstep
 	$(SGE) bench exploration $(LOCKSTEP_SWEEP) --transport zenoh --rtf 16 --jobs 2 --out results/bench-lockstep --resume
 	$(SGE) bench exploration $(LOCKSTEP_SWEEP) --transport zenoh --rtf 16 --jobs 2 --load 1 --out results/bench-lockstep-load
+
+bench-seg: setup ## segmentation speed (eager against the service's paths) and sge seg eval of every world
+	$(SGE) bench seg
+	for w in box campus forest_trail mine indoor; do $(SGE) seg eval --world $$w --seeds 0-4 | tail -1; done
+
+SEG_WEIGHTS := services/segmentation/weights/fast_scnn.pt
+
+seg-weights: setup ## remake the committed segmentation weights: data set, then training (about 35 min on 2 cores)
+	$(SGE) seg dataset --out results/seg/dataset
+	$(SGE) seg train --steps 8000 --val-every 1000 --max-minutes 44 --weights $(SEG_WEIGHTS)
+
+certs: ## a CA and certificates for the GPU box over mutual TLS, in deploy/tls (SGE_CERT_HOSTS: router names)
+	bash deploy/certs.sh deploy/tls
 
 lint: setup ## ruff check
 	$(VENV)/bin/ruff check .

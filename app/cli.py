@@ -10,9 +10,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "launch": ("app.launcher", "start the service topology as native processes"),
     "service": ("app.service_cli", "run one service in this process: sge service sampler [--config ...]"),
     "sim": ("sim_bridge.cli", "simulator tools: view, dataset"),
+    "seg": ("app.seg.cli", "learned segmentation: dataset, train, eval"),
     "sampler": ("services.sampler.cli", "sampler tools: explain a saved frame"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
-    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration"),
+    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg"),
 }
 
 

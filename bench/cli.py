@@ -13,6 +13,7 @@ BENCHMARKS = {
     "exploration": "bench.exploration",
     "latency": "bench.latency",
     "manager": "bench.manager",
+    "seg": "bench.seg",
 }
 
 

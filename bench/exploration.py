@@ -41,7 +41,8 @@ def _run_over_zenoh(mission: MissionConfig) -> dict:
     """``sge run`` in a child process; its metrics.json is the result."""
     argv = [sys.executable, "-m", "app.cli", "run", "--world", mission.world, "--seed", str(mission.seed),
             "--planner", mission.planner, "--budget", str(mission.budget_s), "--rtf", str(mission.real_time_factor),
-            "--profile", mission.profile, "--results", str(mission.results_dir), "--lockstep", mission.lockstep]
+            "--profile", mission.profile, "--results", str(mission.results_dir), "--lockstep", mission.lockstep,
+            "--segmentation", mission.segmentation]
     argv += [a for name in mission.ablations for a in ("--ablation", name)]
     done = subprocess.run(argv, capture_output=True, text=True)
     metrics = Path(mission.results_dir) / "metrics.json"
@@ -56,7 +57,8 @@ def _busy(stop) -> None:
 
 
 def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, profile: str = "fast",
-             planners=TABLE1_PLANNERS, transport: str = "memory", rtf: float = 8.0) -> list[dict]:
+             planners=TABLE1_PLANNERS, transport: str = "memory", rtf: float = 8.0,
+             segmentation: str = "oracle") -> list[dict]:
     jobs = []
 
     def add(world, planner, ablations=(), budget_s=budget):
@@ -64,9 +66,11 @@ def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, pr
             return
         for seed in range(seeds):
             label = "+".join([planner, *ablations])
-            run_dir = out / "runs" / f"{world}-{label}-{seed}{'-zenoh' if transport == 'zenoh' else ''}"
+            suffix = ("-zenoh" if transport == "zenoh" else "") + ("-model" if segmentation == "model" else "")
+            run_dir = out / "runs" / f"{world}-{label}-{seed}{suffix}"
             jobs.append(dict(world=world, seed=seed, planner=planner, ablations=list(ablations), budget_s=budget_s,
-                             profile=profile, results_dir=str(run_dir), transport=transport, real_time_factor=rtf))
+                             profile=profile, results_dir=str(run_dir), transport=transport, real_time_factor=rtf,
+                             segmentation=segmentation))
 
     if "I" in tables:
         for world in worlds:
@@ -84,13 +88,14 @@ def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, pr
 
 
 def _key(r: dict) -> tuple:
-    """One mission: world, planner label (with its ablations), seed, budget, transport."""
-    return (r["world"], r["planner"], r["seed"], r["budget_s"], r.get("transport", "memory"))
+    """One mission: world, planner label (with its ablations), seed, budget, transport, labels."""
+    return (r["world"], r["planner"], r["seed"], r["budget_s"], r.get("transport", "memory"),
+            r.get("segmentation", "oracle"))
 
 
 def _job_key(job: dict) -> tuple:
     return (job["world"], "+".join([job["planner"], *job["ablations"]]), job["seed"], job["budget_s"],
-            job.get("transport", "memory"))
+            job.get("transport", "memory"), job.get("segmentation", "oracle"))
 
 
 def merge_results(path: Path, new: list[dict]) -> list[dict]:
@@ -116,7 +121,8 @@ def _stat(rows: list[dict], key, digits: int = 0) -> str:
 
 
 def plot_tables(path: Path, results: list[dict]) -> None:
-    """Explored volume, mean ± std over seeds: one panel per world (Table I) and the ablations (Table II)."""
+    """Explored volume, mean ± std over seeds, oracle labels: one panel per world (Table I) and the
+    ablations (Table II)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,7 +130,8 @@ def plot_tables(path: Path, results: list[dict]) -> None:
 
     groups: dict[tuple, list[float]] = {}
     for r in results:
-        groups.setdefault((r["world"], r["planner"]), []).append(r["explored_volume"])
+        if r.get("segmentation", "oracle") == "oracle":
+            groups.setdefault((r["world"], r["planner"]), []).append(r["explored_volume"])
     panels = [(w, [p for p in TABLE1_PLANNERS if (w, p) in groups]) for w in WORLDS]
     panels.append(("campus ablations", sorted(p for w, p in groups if w == "campus" and p.startswith("sge+"))))
     panels = [(title, names) for title, names in panels if names]
@@ -146,35 +153,36 @@ def tables_markdown(results: list[dict], command: str) -> str:
     groups: dict[tuple, list[dict]] = {}
     for r in results:
         if r.get("transport", "memory") == "memory":  # Tables II and III: the in-memory runs
-            groups.setdefault((r["world"], r["planner"]), []).append(r)
+            groups.setdefault((r["world"], r["planner"], r.get("segmentation", "oracle")), []).append(r)
     by_budget: dict[tuple, list[dict]] = {}
     for r in results:
-        by_budget.setdefault((r["world"], r["planner"], r["budget_s"], r.get("transport", "memory")), []).append(r)
+        by_budget.setdefault((r["world"], r["planner"], r["budget_s"], r.get("transport", "memory"),
+                              r.get("segmentation", "oracle")), []).append(r)
     lines = [f"Command: `{command}` (runs accumulate in results.json) — mean ± std over the seeds run (n), "
-             "oracle labels, ground-truth pose; transport memory: in-memory bus, virtual time; zenoh: every "
-             "service its own process, lock-stepped.", ""]
+             "ground-truth pose; labels oracle: the simulator's, model: the trained network's; transport "
+             "memory: in-memory bus, virtual time; zenoh: every service its own process, lock-stepped.", ""]
     lines += ["### Table I analogue — exploration per world and planner", "",
-              f"| world | planner | budget (s) | transport | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) "
-              "| distance (m) | time (s) | stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for (world, planner, budget, transport), rows in sorted(by_budget.items()):
+              f"| world | planner | labels | budget (s) | transport | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) "
+              "| distance (m) | time (s) | stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (world, planner, budget, transport, labels), rows in sorted(by_budget.items()):
         if "+" not in planner:
-            lines.append(f"| {world} | {planner} | {budget:.0f} | {transport} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
+            lines.append(f"| {world} | {planner} | {labels} | {budget:.0f} | {transport} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
                          f"{_stat(rows, _volume_at_equal_time)} | {_stat(rows, 'coverage', 1)} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
                          f"{_stat(rows, 'stuck_events')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table II analogue — ablations on campus", "",
               f"| variant | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | distance (m) | time (s) | complete |",
               "|---|---|---|---|---|---|---|"]
-    for (world, planner), rows in sorted(groups.items()):
-        if world == "campus" and planner.split("+")[0] == "sge" and "trail_interest" not in planner:
+    for (world, planner, labels), rows in sorted(groups.items()):
+        if world == "campus" and planner.split("+")[0] == "sge" and "trail_interest" not in planner and labels == "oracle":
             lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, _volume_at_equal_time)} | "
                          f"{_stat(rows, 'distance')} | "
                          f"{_stat(rows, 'time')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table III analogue — forest_trail, 1200 s budget", "",
-              "| planner | n | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|---|"]
-    for (world, planner), rows in sorted(groups.items()):
+              "| planner | labels | n | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|---|---|"]
+    for (world, planner, labels), rows in sorted(groups.items()):
         if world == "forest_trail" and planner in ("sge", "sge+trail_interest", "frontier"):
             trail = np.array([100 * r["class_share"].get("trail", 0.0) for r in rows])
-            lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
+            lines.append(f"| {planner} | {labels} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
                          f"{_stat(rows, 'distance')} | {trail.mean():.1f} ± {trail.std():.1f} |")
     return "\n".join(lines) + "\n"
 
@@ -191,11 +199,13 @@ def main(argv: list[str]) -> int:
     p.add_argument("--load", type=int, default=0, help="busy processes beside the missions (a loaded machine)")
     p.add_argument("--planners", nargs="+", default=list(TABLE1_PLANNERS), choices=TABLE1_PLANNERS)
     p.add_argument("--profile", choices=["fast", "full"], default="fast", help="sensor profile (app.mission.variants)")
+    p.add_argument("--segmentation", choices=["oracle", "model"], default="oracle",
+                   help="labels from the simulator (oracle) or the trained network (model)")
     p.add_argument("--out", type=Path, default=Path("results/bench/exploration"))
     p.add_argument("--resume", action="store_true", help="skip missions already in OUT/results.json")
     args = p.parse_args(argv)
     jobs = jobs_for(args.tables, args.worlds, args.seeds, args.budget, args.out, args.profile, args.planners,
-                    args.transport, args.rtf)
+                    args.transport, args.rtf, args.segmentation)
     n_jobs = args.jobs or (1 if args.transport == "zenoh" else 2)
     jobs.sort(key=lambda j: j["seed"])  # every configuration once before any twice: partial sweeps stay useful
     args.out.mkdir(parents=True, exist_ok=True)
@@ -214,7 +224,8 @@ def main(argv: list[str]) -> int:
             for job, result in zip(jobs, pool.imap(_run, jobs), strict=True):
                 result["budget_s"] = job["budget_s"]
                 results = merge_results(args.out / "results.json", [result])  # saved as each mission ends
-                print(f"{result['world']:>13} {result['planner']:<22} seed {result['seed']} {result['transport']:>6}: "
+                print(f"{result['world']:>13} {result['planner']:<22} {job['segmentation']:<6} seed {result['seed']} "
+                      f"{result['transport']:>6}: "
                       f"{result['explored_volume']:8.0f} m³ {result['coverage']:5.1f} % {result['distance']:7.0f} m "
                       f"stuck {result['stuck_events']} {'complete' if result['complete'] else result['end_reason']}")
     finally:

@@ -1,17 +1,22 @@
-# The GPU box: segmentation alone, a Zenoh client of the robot's router over TLS (mutual TLS).
+# The GPU box: segmentation alone (the trained model on CUDA), a Zenoh client of the robot's router
+# over mutual TLS.
 #   SGE_ROBOT_ROUTER=tls/192.168.1.10:7448 docker compose -f deploy/docker-compose.gpu.yml up
-# Certificates are not committed: put ca.pem, cert.pem and key.pem in deploy/tls/ (deploy/README.md).
+# Certificates are not committed: `make certs` writes ca.pem, cert.pem and key.pem (this box's) to
+# deploy/tls/ (deploy/README.md).
 name: sge-gpu
 
 services:
   segmentation:
-    image: sge:latest
-    build: { context: .., dockerfile: deploy/Dockerfile }
+    image: sge-cuda:latest
+    build: { context: .., dockerfile: deploy/Dockerfile.cuda }
     restart: unless-stopped
     init: true
     command: ["python", "-m", "services.segmentation", "--config", "/etc/sge/segmentation.yaml"]
     labels: { sge.service: segmentation }
     environment:
+      SGE_SEGMENTATION_MODE: model
+      SGE_SEGMENTATION_DEVICE: cuda
+      SGE_SEGMENTATION_ZENOH__CONFIG_FILE: /etc/sge/zenoh/gpu-client.json5
       SGE_SEGMENTATION_ZENOH__MODE: client
       SGE_SEGMENTATION_ZENOH__CONNECT: '["${SGE_ROBOT_ROUTER:-tls/robot.local:7448}"]'
       SGE_SEGMENTATION_ZENOH__LISTEN: "[]"

@@ -29,14 +29,18 @@ class DecodeError(ValueError):
     """The bytes are not a valid message of the expected schema."""
 
 
+ARRAY, ESCAPED = "__nd__", "__esc__"  # {ARRAY: i} is array i; {ESCAPED: d} a dict d that looks like a marker
+
+
 def _flatten(value: Any, arrays: list[np.ndarray]) -> Any:
     if isinstance(value, np.ndarray):
         arrays.append(value)
-        return {"__nd__": len(arrays) - 1}
+        return {ARRAY: len(arrays) - 1}
     if isinstance(value, BaseModel):
         return {k: _flatten(getattr(value, k), arrays) for k in type(value).model_fields}
     if isinstance(value, dict):
-        return {k: _flatten(v, arrays) for k, v in value.items()}
+        flat = {k: _flatten(v, arrays) for k, v in value.items()}
+        return {ESCAPED: flat} if flat.keys() in ({ARRAY}, {ESCAPED}) else flat
     if isinstance(value, list | tuple):
         return [_flatten(v, arrays) for v in value]
     return value
@@ -106,11 +110,13 @@ def _read_arrays(descriptors: Any, body: memoryview) -> list[np.ndarray]:
 
 def _unflatten(value: Any, arrays: list[np.ndarray]) -> Any:
     if isinstance(value, dict):
-        if value.keys() == {"__nd__"}:
-            i = value["__nd__"]
-            if not isinstance(i, int) or not 0 <= i < len(arrays):
+        if value.keys() == {ARRAY}:
+            i = value[ARRAY]
+            if type(i) is not int or not 0 <= i < len(arrays):
                 raise DecodeError(f"array reference {i!r} out of range")
             return arrays[i]
+        if value.keys() == {ESCAPED} and isinstance(value[ESCAPED], dict):
+            value = value[ESCAPED]
         return {k: _unflatten(v, arrays) for k, v in value.items()}
     if isinstance(value, list):
         return [_unflatten(v, arrays) for v in value]

@@ -23,11 +23,13 @@ class DepthImage(Message):
 
 
 class LabelImage(Message):
-    """Per-pixel class id; ``classes[id]`` names the class (the table travels with the image)."""
+    """Per-pixel class id; ``classes[id]`` names the class (the table travels with the image). A learned
+    segmentation may add each pixel's ``confidence`` (probability of its class, 0-1)."""
 
     SCHEMA: ClassVar[str] = "sge.LabelImage"
     data: Array("uint8", 2)
     classes: list[str] = Field(default_factory=list)
+    confidence: Array("float32", 2) | None = None
 
 
 class CameraInfo(Message):

@@ -87,7 +87,11 @@ def main(
     stop = StopRequest(service)
     bus = ZenohBus(config.robot, config.zenoh)
     try:
-        node = node_cls(bus, config)
+        try:
+            node = node_cls(bus, config)
+        except (OSError, ValueError) as e:  # a file the config names is missing or wrong: say so, no traceback
+            print(f"sge-{service}: cannot start: {e}", file=sys.stderr)
+            return 2
         bus.declare_alive(service)
         bus.timer(config.diagnostics_period_s, node.publish_diagnostics)
         log.info("%s started (robot %s, zenoh %s)", service, config.robot, config.zenoh.mode)

@@ -8,8 +8,9 @@ planar surfaces and only loses occluders thinner than two pixels. The per-pixel 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from schemas.classes import CLASSES
@@ -32,6 +33,40 @@ BLOTCH = {"grass": 0.3, "vegetation": 0.35, "mud": 0.4, "trail": 0.2, "ground": 
 GRAIN_AMP = np.float32([GRAIN.get(c, 0.12) for c in CLASSES])
 BLOTCH_AMP = np.float32([BLOTCH.get(c, 0.12) for c in CLASSES])
 MISS = kernels.MISS
+
+
+@dataclass(frozen=True)
+class Look:
+    """How the world looks: class colours, texture strength, sun, sky and haze. The default is the
+    simulator's; a segmentation data set draws others so a model does not learn one texture."""
+
+    palette: np.ndarray = field(default_factory=lambda: PALETTE_RGB)  # (classes, 3) float32
+    grain: np.ndarray = field(default_factory=lambda: GRAIN_AMP)
+    blotch: np.ndarray = field(default_factory=lambda: BLOTCH_AMP)
+    sun: np.ndarray = field(default_factory=lambda: SUN)  # unit vector towards the sun
+    haze_m: float = float(HAZE_M)
+    sky_haze: np.ndarray = field(default_factory=lambda: SKY_HAZE)
+
+
+DEFAULT_LOOK = Look()
+
+
+def random_look(rng: np.random.Generator) -> Look:
+    """Another plausible look: each class's hue, saturation and brightness moved (not so far that one
+    class takes another's colour), a white balance, texture strength, sun height and heading, sky, haze."""
+    hsv = cv2.cvtColor(PALETTE_RGB.astype(np.uint8)[None], cv2.COLOR_RGB2HSV).astype(np.float32)[0]
+    n = len(hsv)
+    hsv[:, 0] = (hsv[:, 0] + rng.uniform(-6, 6, n)) % 180  # OpenCV hue: 2 degrees a step
+    hsv[:, 1] = np.clip(hsv[:, 1] * rng.uniform(0.75, 1.25, n), 0, 255)
+    hsv[:, 2] = np.clip(hsv[:, 2] * rng.uniform(0.8, 1.2, n), 0, 255)
+    rgb = cv2.cvtColor(hsv.astype(np.uint8)[None], cv2.COLOR_HSV2RGB)[0].astype(np.float32)
+    palette = np.clip(rgb * rng.uniform(0.9, 1.1, 3), 0, 255).astype(np.float32)
+    elevation, heading = rng.uniform(np.deg2rad(15), np.deg2rad(85)), rng.uniform(0, 2 * np.pi)
+    sun = np.float32([np.cos(elevation) * np.cos(heading), np.cos(elevation) * np.sin(heading), np.sin(elevation)])
+    sky = np.clip(SKY_HAZE + rng.uniform(-25, 15, 3), 0, 255).astype(np.float32)
+    return Look(palette=palette, grain=(GRAIN_AMP * rng.uniform(0.5, 1.6)).astype(np.float32),
+                blotch=(BLOTCH_AMP * rng.uniform(0.5, 1.6)).astype(np.float32), sun=sun,
+                haze_m=float(rng.uniform(60, 300)), sky_haze=sky)
 
 
 @dataclass(frozen=True)
@@ -69,12 +104,13 @@ def trace(world: World, origin: np.ndarray, dirs: np.ndarray, max_range: float, 
     return ranges, group
 
 
-def shade(world: World, origin, dirs, ranges, group, noise: np.ndarray, noise_sigma: float):
+def shade(world: World, origin, dirs, ranges, group, noise: np.ndarray, noise_sigma: float, look: Look = DEFAULT_LOOK):
     """((N, 3) uint8 colour, (N,) uint8 labels); ``noise``: 3N standard normal draws (zeros for none)."""
     planes = world.planes
     rgb = np.empty((len(ranges), 3), np.uint8)
     labels = np.empty(len(ranges), np.uint8)
     local = (np.asarray(origin, float) - world._offset).astype(np.float32)
     kernels.shade(dirs, ranges, group, np.asarray(origin, np.float64), local, *planes.normal, planes.offset, planes.cls,
-                  PALETTE_RGB, GRAIN_AMP, BLOTCH_AMP, SUN, HAZE_M, SKY_HAZE, noise, np.float32(noise_sigma), rgb, labels)
+                  look.palette, look.grain, look.blotch, look.sun, np.float32(look.haze_m), look.sky_haze, noise,
+                  np.float32(noise_sigma), rgb, labels)
     return rgb, labels

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from schemas.geometry import Pose
 from sim_bridge import kernels
 from sim_bridge.config import CameraSettings, LidarSettings
-from sim_bridge.render import SparsePattern, shade, trace
+from sim_bridge.render import DEFAULT_LOOK, Look, SparsePattern, shade, trace
 from sim_bridge.world import World
 
 
@@ -123,7 +123,8 @@ class Camera:
         dirs = rays @ t[:3, :3].T
         return t[:3, 3], dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
 
-    def render(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> CameraFrame:
+    def render(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None,
+               look: Look = DEFAULT_LOOK) -> CameraFrame:
         s = self.settings
         t = self.world_T_optical(world_T_base)
         dirs = rotate(self.dirs, t[:3, :3])
@@ -134,7 +135,7 @@ class Camera:
             pixel_noise, depth_noise, draw = self._zeros[: 3 * n], self._zeros[:n], self._ones[:n]
         else:
             pixel_noise, depth_noise, draw = noise.normal(3 * n), noise.normal(n), noise.uniform(n)
-        rgb, labels = shade(world, t[:3, 3], dirs, ranges, group, pixel_noise, s.rgb_noise)
+        rgb, labels = shade(world, t[:3, 3], dirs, ranges, group, pixel_noise, s.rgb_noise, look)
         depth = np.empty(n, np.float32)
         kernels.depth(ranges, group, self.dirs_z, depth_noise, draw, np.float32(s.depth_noise_rel),
                       np.float32(s.dropout), np.float32(s.depth_min), np.float32(s.depth_max), depth)

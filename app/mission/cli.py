@@ -8,6 +8,7 @@ import shutil
 import socket
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import yaml
@@ -21,7 +22,7 @@ from app.mission.monitor import Monitor
 from app.mission.report import write_results
 from app.mission.variants import ABLATIONS, run_values
 from app.services import SERVICES, mission_services
-from sge.bus.session import ZenohBus
+from sge.bus.session import ZenohBus, listen_endpoints
 from sge.runtime import StopRequest
 from sge.settings import ZenohSettings, deep_merge
 
@@ -60,6 +61,14 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="exact: the simulator hands every message to the services in the in-memory bus's order "
                         "(the same mission as in memory); settle: they take messages as they come and each step "
                         "waits for all; off: it runs on its own timer whether or not they keep up, as on a robot")
+    p.add_argument("--segmentation", choices=["oracle", "model"], default="oracle",
+                   help="model: the trained network on the camera's RGB; oracle: the simulator's labels")
+    p.add_argument("--remote", action="append", default=[], choices=sorted(SERVICES), metavar="SERVICE",
+                   help="a service of the mission that runs on another machine (not started here), e.g. "
+                        "segmentation on a GPU box; repeatable")
+    p.add_argument("--router-config", type=Path,
+                   help="Zenoh JSON5 file for the mission's router, e.g. a TLS listener for a GPU box "
+                        "(deploy/zenoh/router-tls.json5); its listen endpoints join the loopback one")
     p.add_argument("--profile", choices=["full", "fast"], default="full", help="fast: lighter sensors (benchmarks)")
     p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
     p.add_argument("--robot", default="robot")
@@ -87,11 +96,33 @@ def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
         (out / f"{name}.yaml").write_text(yaml.safe_dump(values, sort_keys=False))
 
 
+def topology(mission: MissionConfig, args: argparse.Namespace, out: Path, endpoint: str) -> list[topo.ProcessSpec]:
+    """The processes to start here: the router and every service of the mission that is not remote."""
+    names = mission_services(mission.planner)
+    unknown = sorted(set(args.remote) - set(names))
+    if unknown:
+        raise ValueError(f"--remote {', '.join(unknown)}: not a service of this mission ({', '.join(names)})")
+    zenoh_dir = topo.REPO / topo.NATIVE_ZENOH_DIR
+    extra: list[str] = []
+    if args.router_config:
+        if not args.router_config.is_file():
+            raise ValueError(f"--router-config {args.router_config}: no such file")
+        zenoh_dir = out / "zenoh"
+        zenoh_dir.mkdir(exist_ok=True)
+        shutil.copyfile(args.router_config, zenoh_dir / "router.json5")
+        extra = [e for e in listen_endpoints(args.router_config) if e != endpoint]
+    specs = topo.topology([n for n in names if n not in args.remote], out / "config", zenoh_dir, endpoint)
+    if extra:
+        router = specs[0]
+        specs[0] = replace(router, env={**router.env, "SGE_ROUTER_LISTEN": json.dumps([endpoint, *extra])})
+    return specs
+
+
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
     mission = MissionConfig(world=args.world, seed=args.seed, planner=args.planner, ablations=args.ablation,
                             budget_s=args.budget, real_time_factor=args.rtf, lockstep=args.lockstep, results_dir=args.results, robot=args.robot,
-                            profile=args.profile)
+                            profile=args.profile, segmentation=args.segmentation)
     out = mission.results_dir
     out.mkdir(parents=True, exist_ok=True)
     shutil.rmtree(out / "state", ignore_errors=True)  # a new mission; saved state serves restarts within it
@@ -105,7 +136,15 @@ def main(argv: list[str]) -> int:
         if args.verbose or line.startswith("[launch]"):
             print(line, file=sys.stderr, flush=True)
 
-    specs = topo.topology(list(mission_services(mission.planner)), out / "config", topo.REPO / topo.NATIVE_ZENOH_DIR, endpoint)
+    try:
+        specs = topology(mission, args, out, endpoint)
+    except ValueError as e:
+        print(f"sge run: {e}", file=sys.stderr)
+        return 2
+    if args.remote and mission.lockstep == "exact":
+        flags = " ".join(f"SGE_{name.upper()}_SEQUENCED=true" for name in args.remote)
+        print(f"sge run: --lockstep exact: start the remote services with {flags}, so that they take messages "
+              "in the simulator's order (or run with --lockstep off, as a robot does)", file=sys.stderr)
     launcher = Launcher(specs, sink=sink)
     stop = StopRequest("sge run")
     launcher.start()

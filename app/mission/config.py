@@ -24,6 +24,8 @@ class MissionConfig(BaseModel):
     # (the same mission), "settle" as messages come (sim_bridge.config.LockstepSettings); "off": it runs
     # on its own timer, as a real robot's sensors do
     lockstep: Literal["exact", "settle", "off"] = "exact"
+    # model: the trained network segments the camera's RGB; oracle: the simulator's own labels
+    segmentation: Literal["oracle", "model"] = "oracle"
     results_dir: Path = Path("results/mission")
     robot: str = "robot"
     overrides: dict[str, dict] = Field(default_factory=dict)  # service -> config values

@@ -25,6 +25,7 @@ def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = 
         "world": mission.world,
         "seed": mission.seed,
         "planner": mission.label,
+        "segmentation": mission.segmentation,
         "explored_volume": m.explored_volume,
         "explorable_volume": m.explorable_volume,
         "coverage": m.coverage,

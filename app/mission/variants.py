@@ -44,6 +44,7 @@ def service_overrides(mission: MissionConfig) -> dict[str, dict]:
         "sim_bridge": {"world": mission.world, "seed": mission.seed, "real_time_factor": mission.real_time_factor,
                        "max_sim_time": mission.budget_s},
         "sampler": {"seed": mission.seed},
+        "segmentation": {"mode": mission.segmentation},
     }
     if mission.stepped:
         out = deep_merge(out, lockstep_values(mission))

@@ -5,3 +5,6 @@ zenoh:
   mode: peer
   listen: [tcp/127.0.0.1:0]
   connect: [tcp/127.0.0.1:7447]
+# oracle: the simulator's labels; model: the trained network on the camera's RGB (weights, device,
+# backend and the rest: services/segmentation/config.py; README, "Segmentation").
+mode: oracle

@@ -80,6 +80,9 @@ class SamplerConfig(ServiceSettings):
     debug: bool = False  # publish the Fig. 3 panels on SAMPLER_DEBUG
     pair_tolerance_s: float = Field(default=1e-3, ge=0)  # labels and depth belong to one frame
     pair_queue: int = Field(default=16, ge=1)  # unpaired images kept of each: covers labels ~0.5 s late at 30 Hz
+    # Labels this much older than the newest depth image are a stale view (a slow or cut-off segmentation):
+    # dropped, never sampled.
+    max_label_age_ms: float = Field(default=300.0, gt=0)
     max_pose_age_s: float = Field(default=0.1, ge=0)  # pose lookup tolerance around the frame stamp
     pose_buffer: int = Field(default=200, ge=1)
     max_pending_frames: int = Field(default=2, ge=0)  # sampled frames waiting for their pose

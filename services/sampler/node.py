@@ -46,6 +46,7 @@ class SamplerNode(Node):
         self.labels: deque[LabelImage] = deque()
         self.depths: deque[DepthImage] = deque()
         self.pending: deque[Pending] = deque()
+        self.newest_depth = -np.inf  # stamp of the latest depth image
         self._warned: set[str] = set()
         bus.subscribe(CAMERA_INFO, self.on_camera_info)
         bus.subscribe(ODOM, self.on_odom)
@@ -65,6 +66,10 @@ class SamplerNode(Node):
         self._publish_ready()
 
     def on_labels(self, msg: LabelImage) -> None:
+        age_ms = 1e3 * (self.newest_depth - msg.stamp)
+        if age_ms > self.config.max_label_age_ms:
+            self._drop("stale_labels", msg.stamp, f"labels {age_ms:.0f} ms older than the newest depth image")
+            return
         depth = self._take_match(self.depths, msg.stamp)
         if depth is None:
             self._keep(self.labels, msg, "labels")
@@ -72,6 +77,7 @@ class SamplerNode(Node):
             self._frame(msg, depth)
 
     def on_depth(self, msg: DepthImage) -> None:
+        self.newest_depth = msg.stamp  # the latest, not the largest: a restarted clock starts again
         labels = self._take_match(self.labels, msg.stamp)
         if labels is None:
             self._keep(self.depths, msg, "depth")

@@ -19,6 +19,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from pathlib import Path
 
 import zenoh
 from zenoh import shm
@@ -53,6 +54,15 @@ def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
     if tls.enable_mtls:
         config.insert_json5("transport/link/tls/enable_mtls", "true")
     return config
+
+
+def listen_endpoints(path: Path) -> list[str]:
+    """The endpoints a Zenoh JSON5 file listens on (a list, or the router's of a per-mode mapping)."""
+    try:
+        endpoints = json.loads(zenoh.Config.from_file(str(path)).get_json("listen/endpoints"))
+    except zenoh.ZError as e:
+        raise ValueError(f"cannot read Zenoh config {path}: {e}") from e
+    return list(endpoints.get("router", []) if isinstance(endpoints, dict) else endpoints or [])
 
 
 def open_session(settings: ZenohSettings) -> zenoh.Session:

@@ -142,7 +142,7 @@ def _add_ground(builder, half, trails, trail_clearance, height, in_patch) -> Non
     base = base[on_edge | (trail_clearance(base) > 0.7)]
     rims = []
     for points, width in trails:
-        pts = points[::2]
+        pts = points[::2] if len(points) > 4 else points  # a short edge (a trailhead by a junction) keeps all
         tangent = np.gradient(pts, axis=0)
         normal = np.column_stack([-tangent[:, 1], tangent[:, 0]]) / np.maximum(
             np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9

@@ -74,10 +74,12 @@ def make_indoor(
 
 
 def _room_bounds(rng: np.random.Generator, x0: float, x1: float) -> list[float]:
-    """Partition [x0, x1] into rooms 4-7 m wide."""
+    """Partition [x0, x1] into rooms 4-7 m wide (the last up to 8 m, or more where a door would not fit)."""
     cuts = [x0]
     while x1 - cuts[-1] > 8.0:
         cuts.append(cuts[-1] + float(np.round(rng.uniform(4.0, 7.0) * 2) / 2))
+    if x1 - cuts[-1] < DOOR_W + 0.8 and len(cuts) > 1:
+        cuts.pop()  # too narrow for its door: part of the room before it
     cuts.append(x1)
     return cuts
 

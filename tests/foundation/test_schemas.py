@@ -48,3 +48,11 @@ def test_keys_live_under_the_robot():
 def test_nan_in_nested_models_compares_equal():
     msg = example(MODELS["sge.Diagnostics"]).model_copy(update={"uptime_s": float("nan")})
     assert decode(encode(msg), type(msg)) == msg
+
+
+@pytest.mark.parametrize("content", [{"__nd__": 0}, {"__nd__": -1}, {"__esc__": 2}, {"__nd__": 1, "x": 2}])
+def test_a_dict_whose_keys_look_like_the_codecs_markers_round_trips(content):
+    from schemas import Header, ValidatedWaypoints
+
+    msg = ValidatedWaypoints(header=Header(), points=np.zeros((1, 3)), utility=np.ones(1, np.float32), rejected=content)
+    assert decode(encode(msg), ValidatedWaypoints).rejected == content

@@ -229,3 +229,17 @@ def test_unknown_classes_and_ids_beyond_the_table_are_counted_not_fatal():
     rig.frame(1.0, labels=labels, classes=classes)
     assert rig.counters["unknown_class"] == 1 and rig.counters["label_id_beyond_table"] == 1
     assert len(rig.candidates[0].points) == 8
+
+
+def test_labels_older_than_the_newest_depth_image_are_dropped_as_stale():
+    rig = Rig(max_label_age_ms=300.0)
+    rig.send(CAMERA_INFO, CAMERA)
+    rig.send(ODOM, Odometry(header=Header(stamp=5.0), pose=POSE))
+    rig.send(DEPTH, DepthImage(header=Header(stamp=5.0), data=np.full((H, W), 5.0, np.float32)))
+    rig.send(LABELS, LabelImage(header=Header(stamp=4.0), data=halves(), classes=list(CLASSES)))  # 1 s late
+    assert rig.counters["dropped.stale_labels"] == 1 and rig.candidates == []
+    rig.send(LABELS, LabelImage(header=Header(stamp=5.0), data=halves(), classes=list(CLASSES)))
+    assert [c.header.stamp for c in rig.candidates] == [5.0]
+    rig.send(DEPTH, DepthImage(header=Header(stamp=5.2), data=np.full((H, W), 5.0, np.float32)))
+    rig.send(LABELS, LabelImage(header=Header(stamp=5.2), data=halves(), classes=list(CLASSES)))  # in time
+    assert rig.counters["dropped.stale_labels"] == 1

@@ -80,3 +80,10 @@ def test_faces_are_not_degenerate_and_counts_moderate(name):
     world = built(name)
     assert len(world.mesh.faces) < 60_000
     assert (world.mesh.area_faces > 1e-8).mean() > 0.999
+
+
+@pytest.mark.parametrize("name, seed", [("forest_trail", 1006), ("indoor", 1014), ("indoor", 1039)])
+def test_seeds_that_once_failed_build(name, seed):
+    """A trailhead beside a junction (a two-point trail) and a last room too narrow for its door."""
+    world = make_world(name, seed=seed)
+    assert len(world.mesh.faces) > 0

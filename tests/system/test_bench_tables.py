@@ -26,13 +26,16 @@ def test_tables_name_every_group_with_mean_std_and_n(tmp_path: Path):
             row("campus", "sge", 0, 2000.0, 500.0, budget=3600.0),
             row("campus", "sge+no_taboo", 0, 900.0, 400.0), row("forest_trail", "sge+trail_interest", 0, 800.0, 300.0)]
     md = tables_markdown(rows, "sge bench exploration --seeds 2")
-    assert "| campus | sge | 1500 | memory | 2 | 1100 ± 100 | 600 ± 100 | 11.0 ± 1.0 |" in md  # a row per budget
-    assert "| campus | sge | 3600 | memory | 1 | 2000 ± 0 |" in md
+    assert "| campus | sge | oracle | 1500 | memory | 2 | 1100 ± 100 | 600 ± 100 | 11.0 ± 1.0 |" in md  # a row per budget
+    assert "| campus | sge | oracle | 3600 | memory | 1 | 2000 ± 0 |" in md
     assert "| sge+no_taboo | 1 | 900 ± 0 | 400 ± 0 |" in md
-    assert "| sge+trail_interest | 1 | 800 ± 0 | 0 ± 0 | 50.0 ± 0.0 |" in md
+    assert "| sge+trail_interest | oracle | 1 | 800 ± 0 | 0 ± 0 | 50.0 ± 0.0 |" in md
     zenoh = tables_markdown(rows + [{**row("campus", "sge", 0, 1300.0, 650.0), "transport": "zenoh"}], "")
-    assert "| campus | sge | 1500 | zenoh | 1 | 1300 ± 0 | 650 ± 0 |" in zenoh  # a row per transport
-    assert "| campus | sge | 1500 | memory | 2 | 1100 ± 100 |" in zenoh
+    assert "| campus | sge | oracle | 1500 | zenoh | 1 | 1300 ± 0 | 650 ± 0 |" in zenoh  # a row per transport
+    assert "| campus | sge | oracle | 1500 | memory | 2 | 1100 ± 100 |" in zenoh
+    model = tables_markdown(rows + [{**row("forest_trail", "sge+trail_interest", 0, 700.0, 300.0), "segmentation": "model"}], "")
+    assert "| sge+trail_interest | model | 1 | 700 ± 0 |" in model  # a row per labels
+    assert "| sge+trail_interest | oracle | 1 | 800 ± 0 |" in model
     plot_tables(tmp_path / "tables.png", rows)
     assert (tmp_path / "tables.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -45,5 +48,8 @@ def test_a_job_and_the_result_of_its_mission_share_one_key(tmp_path: Path):
         assert _job_key(job) == _key(result)
     assert len({_job_key(j) for j in jobs}) == len(jobs) == 3 + 5  # three planners, five ablations
     over_zenoh = jobs_for(["I"], ["campus"], 1, 1500.0, tmp_path, transport="zenoh")
-    assert {_job_key(j)[-1] for j in over_zenoh} == {"zenoh"} and not {_job_key(j) for j in over_zenoh} & {_job_key(j) for j in jobs}
+    assert {_job_key(j)[-2] for j in over_zenoh} == {"zenoh"} and not {_job_key(j) for j in over_zenoh} & {_job_key(j) for j in jobs}
     assert all(j["results_dir"].endswith("-zenoh") for j in over_zenoh)
+    with_model = jobs_for(["I"], ["campus"], 1, 1500.0, tmp_path, segmentation="model")
+    assert not {_job_key(j) for j in with_model} & {_job_key(j) for j in jobs}
+    assert all(j["results_dir"].endswith("-model") for j in with_model)

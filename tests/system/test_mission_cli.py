@@ -1,5 +1,6 @@
 """sge run's configs and its view of the simulator's pace: the achieved real-time factor, when to give up."""
 
+import pytest
 import yaml
 
 from app.mission.cli import WallLimit, write_configs
@@ -61,3 +62,21 @@ def test_a_lockstepped_mission_has_the_simulator_wait_for_every_other_service(tm
     assert "lockstep" not in free["sim_bridge"] and "solution_limit" not in free["planner"]
     frontier = configs(lockstep="exact", planner="frontier")
     assert frontier["sim_bridge"]["lockstep"]["services"] == ["odometry", "frontier"]
+
+
+def test_remote_services_are_not_started_here_and_a_router_config_adds_its_endpoints(tmp_path):
+    from app.mission.cli import parse_args, topology
+
+    router = tmp_path / "router.json5"
+    router.write_text('{ mode: "router", listen: { endpoints: ["tls/10.9.8.7:7448"] } }')
+    args = parse_args(["--remote", "segmentation", "--router-config", str(router), "--results", str(tmp_path / "r")])
+    mission = MissionConfig(results_dir=tmp_path / "r", segmentation="model")
+    (tmp_path / "r").mkdir()
+    specs = topology(mission, args, tmp_path / "r", "tcp/127.0.0.1:7000")
+    names = [s.name for s in specs]
+    assert names[0] == "router" and "segmentation" not in names and "sampler" in names
+    assert yaml.safe_load(specs[0].env["SGE_ROUTER_LISTEN"]) == ["tcp/127.0.0.1:7000", "tls/10.9.8.7:7448"]
+    assert (tmp_path / "r" / "zenoh" / "router.json5").read_text() == router.read_text()
+    frontier = parse_args(["--planner", "frontier", "--remote", "segmentation"])
+    with pytest.raises(ValueError, match="not a service of this mission"):
+        topology(MissionConfig(planner="frontier"), frontier, tmp_path / "r", "tcp/127.0.0.1:7000")
