@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from app.seg.dataset import Variation, load, render_shard, seed_range
-from app.seg.scores import binary_iou, confusion, iou, mean_iou
+from app.seg.scores import binary_iou, confusion, iou, mean_iou, traversable_mask
 from schemas.classes import CLASSES
 from sim_bridge.config import CameraSettings
 from sim_bridge.palette import palette_array
@@ -34,13 +34,6 @@ def score(segment, world: str, seeds: range, frames: int, camera: CameraSettings
             total += conf
             per_frame.append((mean_iou(conf), image, label, pred))
     return total, per_frame
-
-
-def traversable_mask() -> np.ndarray:
-    from services.sampler.config import simulator_roles
-
-    roles = simulator_roles()
-    return np.array([roles[c].role == "traversable" for c in CLASSES])
 
 
 def plot_confusion(conf: np.ndarray, path: Path) -> None:

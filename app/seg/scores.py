@@ -28,3 +28,12 @@ def binary_iou(conf: np.ndarray, member: np.ndarray) -> float:
     tp = conf[np.ix_(member, member)].sum()
     union = conf[member].sum() + conf[:, member].sum() - tp
     return float(tp / union) if union else float("nan")
+
+
+def traversable_mask() -> np.ndarray:
+    """Per class of the schema's table: traversable to the sampler (ground, trail, tunnel_floor)."""
+    from schemas.classes import CLASSES
+    from services.sampler.config import simulator_roles
+
+    roles = simulator_roles()
+    return np.array([roles[c].role == "traversable" for c in CLASSES])

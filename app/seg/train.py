@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.seg.scores import binary_iou, confusion, iou, mean_iou
+from app.seg.scores import binary_iou, confusion, iou, mean_iou, traversable_mask
 from schemas.classes import CLASSES
 
 LOG_EVERY = 100
@@ -82,8 +82,6 @@ def evaluate(net, shards: Shards, device, stride: int = 3) -> dict:
     """mIoU and traversable IoU on every ``stride``-th frame, at full size."""
     import torch
 
-    from services.sampler.config import simulator_roles
-
     n = len(CLASSES)
     conf = np.zeros((n, n), np.int64)
     net.eval()
@@ -92,9 +90,7 @@ def evaluate(net, shards: Shards, device, stride: int = 3) -> dict:
             pred = net(to_tensor(shards.rgb[i:i + 1], device))[0].argmax(0).cpu().numpy()
             conf += confusion(shards.labels[i], pred, n)
     net.train()
-    roles = simulator_roles()
-    trav = np.array([roles[c].role == "traversable" for c in CLASSES])
-    return dict(miou=mean_iou(conf), trav_iou=binary_iou(conf, trav),
+    return dict(miou=mean_iou(conf), trav_iou=binary_iou(conf, traversable_mask()),
                 iou={c: round(float(v), 4) for c, v in zip(CLASSES, iou(conf), strict=True) if np.isfinite(v)})
 
 
