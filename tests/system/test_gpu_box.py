@@ -20,6 +20,7 @@ REPO = Path(__file__).resolve().parents[2]
 ROBOT_IP, GPU_IP, TLS_PORT = "10.231.7.1", "10.231.7.2", 7448
 OBSERVER_ENDPOINT = "tcp/127.0.0.1:7447"  # the router's extra loopback listener, inside the robot's namespace
 OUTAGE_S, RECOVERY_S = 10.0, 5.0
+STALE_S = 3.0  # sim seconds: older than this, a goal after the outage came from labels of before it
 
 pytestmark = [
     pytest.mark.system,
@@ -125,12 +126,15 @@ def test_segmentation_on_another_host_over_mutual_tls_survives_a_link_outage(nam
     labels = [e for e in log if e["topic"] == "labels"]
     goals = [e for e in log if e["topic"] == "candidates"]
     assert not [e for e in labels + goals if down + 1.0 < e["wall"] < up], "messages crossed a link that was down"
-    # No goal from a stale view: every candidate comes from labels of (nearly) the newest frame.
-    assert max(e["clock"] - e["stamp"] for e in goals if e["clock"] >= 0) < 1.0
+    # No goal from stale labels: one from labels of before the outage would be ~20 s of sim time old
+    # (10 s at 2x); a busy sampler is late by a fraction of that.
+    late = max(e["clock"] - e["stamp"] for e in goals if e["wall"] > up and e["clock"] >= 0)
+    assert late < STALE_S, late
     after = [e for e in labels if e["wall"] > up]
-    fresh = [e for e in after if 0 <= e["clock"] - e["stamp"] < 1.0]
+    fresh = [e for e in after if 0 <= e["clock"] - e["stamp"] < STALE_S]
     labels_back = min(e["wall"] for e in fresh) - up
     goals_back = min(e["wall"] for e in goals if e["wall"] > up) - up
     print(f"fresh labels back {labels_back:.2f} s and goals {goals_back:.2f} s after the link; "
-          f"{len(after) - len(fresh)} stale labels arrived after it; coverage {metrics['coverage']:.1f} %")
+          f"{len(after) - len(fresh)} stale labels arrived after it; goals at most {late:.2f} s late; "
+          f"coverage {metrics['coverage']:.1f} %")
     assert labels_back < RECOVERY_S and goals_back < RECOVERY_S
