@@ -16,6 +16,7 @@ class SegmentationNode(Node):
     def __init__(self, bus: Bus, config: SegmentationConfig):
         super().__init__(bus, config)
         self.camera: CameraInfo | None = None
+        self.running = _needs_restart(config)  # what this process runs, whatever later updates say
         if config.mode == "oracle":
             bus.subscribe(LABELS_GT, self.on_labels_gt)
             return
@@ -27,8 +28,7 @@ class SegmentationNode(Node):
         bus.subscribe(RGB, self.on_rgb)
 
     def reconfigure(self, config: SegmentationConfig) -> None:
-        if (config.mode, config.weights, config.device, config.backend) != (
-                self.config.mode, self.config.weights, self.config.device, self.config.backend):
+        if _needs_restart(config) != self.running:
             self.counters["config_needs_restart"] += 1
             self.log.warning("mode, weights, device and backend apply at the next start")
 
@@ -51,3 +51,7 @@ class SegmentationNode(Node):
             result = self.segmenter(msg.data)
         self.bus.publish(LABELS, model_labels(msg.header, result.labels, list(CLASSES),
                                               result.confidence if c.confidence else None))
+
+
+def _needs_restart(config: SegmentationConfig) -> tuple:
+    return config.mode, config.weights, config.device, config.backend

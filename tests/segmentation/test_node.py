@@ -106,3 +106,17 @@ def test_camera_info_of_another_size_is_not_needed_to_segment(rig, frames):
     rig.send(CAMERA_INFO, CameraInfo(width=640, height=480, fx=300, fy=300, cx=320, cy=240))
     rig.send(RGB, rgb_message(frames[0][0].data, 2.0, 1))
     assert len(rig.labels) == 1 and rig.node.counters["dropped.size_mismatch"] == 1
+
+
+def test_a_config_update_that_only_a_restart_applies_is_counted_and_the_rest_applied(rig, frames):
+    from schemas import ConfigUpdate
+    from schemas.keys import CONFIG
+
+    rig.driver.publish(CONFIG, ConfigUpdate(service="segmentation", values={"confidence": True}), service="segmentation")
+    rig.hub.drain()
+    assert rig.node.counters["config_needs_restart"] == 0
+    rig.send(RGB, rgb_message(frames[0][0].data, 1.0, 0))
+    assert rig.labels[-1].confidence is not None  # applied at once
+    rig.driver.publish(CONFIG, ConfigUpdate(service="segmentation", values={"backend": "onnx"}), service="segmentation")
+    rig.hub.drain()
+    assert rig.node.counters["config_needs_restart"] == 1 and rig.node.segmenter.name == "eager"

@@ -49,7 +49,6 @@ def namespaces():
         sh("ip", "-n", ns, "link", "set", dev, "up")
     yield robot, gpu, veth_r
     for ns in (robot, gpu):
-        subprocess.run(["ip", "netns", "pids", ns], capture_output=True)
         subprocess.run(["ip", "netns", "del", ns], capture_output=True)
 
 
