@@ -3,10 +3,13 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 SGE := $(VENV)/bin/sge
 STAMP := $(VENV)/.sge-installed
-COMPOSE ?= docker compose
+# The compose plugin where there is one, else Debian's docker-compose 1.29 (both read the same files).
+COMPOSE ?= $(shell docker compose version >/dev/null 2>&1 && echo "docker compose" || echo docker-compose)
+WHEELHOUSE := deploy/wheelhouse
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run launch test bench bench-exploration bench-lockstep bench-seg seg-weights certs lint up down
+.PHONY: help setup run launch test bench bench-exploration bench-lockstep bench-seg seg-weights certs lint \
+	wheelhouse base-image image test-deploy up down
 
 help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-z-]+:.*## / {printf "  make %-18s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -59,8 +62,24 @@ certs: ## a CA and certificates for the GPU box over mutual TLS, in deploy/tls (
 lint: setup ## ruff check
 	$(VENV)/bin/ruff check .
 
-up: ## build the image and start the core services with docker compose
-	$(COMPOSE) up --build -d
+wheelhouse: setup ## the image's Python packages as wheels in deploy/wheelhouse (needs PyPI; copy it to an offline robot)
+	$(VENV)/bin/pip wheel -q --wheel-dir $(WHEELHOUSE) . 'setuptools>=77'
+	rm -f $(WHEELHOUSE)/sge-*.whl
 
-down: ## stop and remove the compose services
+base-image: ## a base image from Debian's packages (sge-base:bookworm), for a machine with no image registry
+	bash deploy/base-image.sh sge-base:bookworm
+
+image: ## build sge:latest offline: wheels from deploy/wheelhouse, base pulled or made from Debian's packages
+	@ls $(WHEELHOUSE)/torch-*.whl >/dev/null 2>&1 || $(MAKE) wheelhouse
+	bash deploy/image.sh $(BASE_IMAGE)
+
+test-deploy: setup ## build the image, run a mission in containers, swap a service mid-way, tear down (~10 min)
+	bash deploy/dockerd.sh start
+	$(MAKE) image
+	SGE_COMPOSE="$(COMPOSE)" $(PY) -m pytest -q -p no:cacheprovider deploy/tests; rc=$$?; bash deploy/dockerd.sh stop; exit $$rc
+
+up: ## start the core services with docker compose (build the image first: make image)
+	$(COMPOSE) up -d
+
+down: ## stop and remove the compose services (their state and results volumes stay)
 	$(COMPOSE) down

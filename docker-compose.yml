@@ -1,34 +1,42 @@
 # The SGE topology in containers: one image, one compose service per process, a Zenoh router.
 # Services are Zenoh clients of the router (SGE_<SERVICE>_ZENOH__* below override deploy/config/*.yaml).
 # Commands match `sge launch` (app/launch_config.py); tests/foundation/test_compose.py fails when they drift.
+# Works with the `docker compose` plugin and Debian's docker-compose 1.29 (COMPOSE=docker-compose make ...);
+# the project name is the folder's, or COMPOSE_PROJECT_NAME. Build the image first: `make image`.
 #   docker compose up                        core services + router
 #   docker compose --profile sim up          + the simulator
 #   docker compose --profile viz up          + the progress monitor (the viz profile's place holder)
 #   docker compose --profile gpu up --scale segmentation=0   segmentation on the GPU instead
-name: sge
 
 x-sge: &sge
   image: sge:latest
-  build: { context: ., dockerfile: deploy/Dockerfile }
+  build:
+    context: .
+    dockerfile: deploy/Dockerfile
+    args: { BASE_IMAGE: "${SGE_BASE_IMAGE:-python:3.11-slim}" }
   restart: unless-stopped
   init: true  # configs are in the image: deploy/config -> /etc/sge, deploy/zenoh -> /etc/sge/zenoh
+  volumes:  # kept across `down` / `up`; `down -v` starts the next mission afresh
+    - state:/var/lib/sge/state
+    - results:/var/lib/sge/results
 
 x-behind-router: &behind-router
   depends_on:
     router: { condition: service_healthy }
 
+# A check starts a Python process that joins the bus: on a loaded 2-core machine it may take seconds.
 x-health: &health
   interval: 10s
-  timeout: 5s
+  timeout: 30s
   retries: 3
-  start_period: 15s
+  start_period: 60s
 
 services:
   router:
     <<: *sge
     command: ["python", "-m", "sge.router", "--config", "/etc/sge/zenoh/router.json5"]
     labels: { sge.service: router }
-    ports: ["7447:7447"]
+    ports: ["127.0.0.1:7447:7447"]  # this machine only; the GPU box joins over TLS (deploy/README.md)
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "router", "--connect", "tcp/127.0.0.1:7447"]
@@ -135,6 +143,7 @@ services:
       SGE_PLANNER_ZENOH__MODE: client
       SGE_PLANNER_ZENOH__CONNECT: '["tcp/router:7447"]'
       SGE_PLANNER_ZENOH__LISTEN: "[]"
+      SGE_PLANNER_STATE_DIR: /var/lib/sge/state/planner
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "planner", "--config", "/etc/sge/planner.yaml"]
@@ -147,6 +156,7 @@ services:
       SGE_SUPERVISOR_ZENOH__MODE: client
       SGE_SUPERVISOR_ZENOH__CONNECT: '["tcp/router:7447"]'
       SGE_SUPERVISOR_ZENOH__LISTEN: "[]"
+      SGE_SUPERVISOR_STATE_DIR: /var/lib/sge/state/supervisor
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "supervisor", "--config", "/etc/sge/supervisor.yaml"]
@@ -163,3 +173,7 @@ services:
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "monitor", "--config", "/etc/sge/monitor.yaml"]
+
+volumes:
+  state:
+  results:

@@ -22,6 +22,7 @@ NATIVE_ZENOH_DIR = Path("deploy/zenoh")
 CONTAINER_CONFIG_DIR = "/etc/sge"
 CONTAINER_ZENOH_DIR = "/etc/sge/zenoh"
 CONTAINER_PYTHON = "python"
+CONTAINER_STATE_DIR = "/var/lib/sge/state"  # the compose file's named volume `state`
 
 ROUTER_PORT = 7447
 NATIVE_ROUTER_LISTEN = f"tcp/127.0.0.1:{ROUTER_PORT}"  # what deploy/config/*.yaml connect to
@@ -93,6 +94,14 @@ def client_env(service: ServiceSpec, endpoint: str = f"tcp/router:{ROUTER_PORT}"
     """Behind a router (compose, the GPU box) a service is a Zenoh client of it."""
     prefix = f"SGE_{service.name.upper()}_ZENOH__"
     return {f"{prefix}MODE": "client", f"{prefix}CONNECT": json.dumps([endpoint]), f"{prefix}LISTEN": "[]"}
+
+
+def container_env(service: ServiceSpec) -> dict[str, str]:
+    """A compose service's environment: a client of the router, keeping its state on the state volume."""
+    env = client_env(service)
+    if service.keeps_state:
+        env[f"SGE_{service.name.upper()}_STATE_DIR"] = f"{CONTAINER_STATE_DIR}/{service.name}"
+    return env
 
 
 def port_of(endpoint: str) -> int:

@@ -2,8 +2,8 @@
 # over mutual TLS.
 #   SGE_ROBOT_ROUTER=tls/192.168.1.10:7448 docker compose -f deploy/docker-compose.gpu.yml up
 # Certificates are not committed: `make certs` writes ca.pem, cert.pem and key.pem (this box's) to
-# deploy/tls/ (deploy/README.md).
-name: sge-gpu
+# deploy/tls/ (deploy/README.md). Works with `docker compose` and docker-compose 1.29; the project name
+# is this folder's, or COMPOSE_PROJECT_NAME.
 
 services:
   segmentation:
@@ -29,9 +29,9 @@ services:
     healthcheck:
       test: ["CMD", "python", "-m", "sge.health", "segmentation", "--config", "/etc/sge/segmentation.yaml"]
       interval: 10s
-      timeout: 5s
+      timeout: 30s
       retries: 3
-      start_period: 30s
+      start_period: 60s
     deploy:
       resources:
         reservations:

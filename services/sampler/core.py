@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from schemas import CameraInfo
+from schemas.classes import CLASS_ID, CLASSES
 from services.sampler.approach import approach_crosses
 from services.sampler.config import SamplerConfig
 from services.sampler.hazards import hazard_pixels
@@ -227,3 +228,14 @@ def empty_reason(labels: np.ndarray, depth: np.ndarray, table: RoleTable, z_rang
     if not (usable & valid).any():
         return f"no {what} pixel has valid depth in [{z_range[0]:g}, {z_range[1]:g}] m"
     return "utility is zero everywhere after rectification"
+
+
+def warm_up(config: SamplerConfig) -> None:
+    """Compile (or load from numba's cache) every kernel a frame uses, before the first real frame needs it."""
+    labels = np.full((24, 32), CLASS_ID["ground"], np.uint8)
+    labels[:6], labels[8:10, 10:14], labels[6:8, 20:22] = CLASS_ID["wall"], CLASS_ID["rock"], CLASS_ID["sign"]
+    labels[14:16, 2:6] = CLASS_ID["mud"]
+    depth = np.repeat(np.linspace(12.0, 1.0, 24, dtype=np.float32)[:, None], 32, axis=1)
+    camera = CameraInfo(width=32, height=24, fx=16.0, fy=16.0, cx=16.0, cy=12.0)
+    for mode in ("utility", "uniform"):
+        Sampler(config.model_copy(update={"mode": mode})).select(labels, depth, CLASSES, camera)

@@ -17,7 +17,7 @@ from schemas import (
 )
 from schemas.keys import CAMERA_INFO, CANDIDATES, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
 from services.sampler.config import SamplerConfig
-from services.sampler.core import Sampler, SamplerError, Selection
+from services.sampler.core import Sampler, SamplerError, Selection, warm_up
 from services.sampler.hazards import one_per_cell
 from services.sampler.panels import figure3
 from services.sampler.projection import pixels_to_world
@@ -40,6 +40,7 @@ class SamplerNode(Node):
 
     def __init__(self, bus: Bus, config: SamplerConfig):
         super().__init__(bus, config)
+        warm_up(config)  # compile or load the kernels now, not on the first frame
         self.sampler = Sampler(config)
         self.poses = PoseBuffer(config.pose_buffer)
         self.camera: CameraInfo | None = None

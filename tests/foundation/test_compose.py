@@ -6,6 +6,9 @@ app/services.py through app/launch_config.py, and these tests fail when the file
 
 import importlib.util
 import re
+import shutil
+import subprocess
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -78,19 +81,57 @@ def test_one_image_core_services_without_profile_and_the_profiles():
 
 def test_services_are_clients_of_the_router():
     router = COMPOSE["router"]
-    assert router["ports"] == [f"{lc.ROUTER_PORT}:{lc.ROUTER_PORT}"] and "depends_on" not in router
+    assert router["ports"] == [f"127.0.0.1:{lc.ROUTER_PORT}:{lc.ROUTER_PORT}"] and "depends_on" not in router
     for name, svc in COMPOSE.items():
         if name != "router":
-            assert svc["environment"] == lc.client_env(process_of(svc)), name
+            assert svc["environment"] == lc.container_env(process_of(svc)), name
             assert svc["depends_on"] == {"router": {"condition": "service_healthy"}}, name
 
 
-def test_dockerfile_builds_one_image_with_the_config_mapping():
+def test_dockerfile_builds_one_image_offline_with_the_config_mapping():
     text = (lc.REPO / "deploy/Dockerfile").read_text()
-    assert re.search(r"^FROM python:3\.11-slim$", text, re.M)
-    assert re.search(r"^RUN pip install \.", text, re.M) and "torch" not in text
+    assert re.search(r"^ARG BASE_IMAGE=python:3\.11-slim$", text, re.M)
+    assert re.findall(r"^FROM (\S+)", text, re.M) == ["${BASE_IMAGE}", "${BASE_IMAGE}"]
+    assert "PIP_NO_INDEX=1" in text and "COPY deploy/wheelhouse /wheels" in text and "torch" not in text
+    packages = tomllib.loads((lc.REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]
+    for package in (p.rstrip("*") for p in packages["include"]):
+        assert f"COPY {package} /src/{package}\n" in text, f"the image lacks {package}"
     assert f"COPY {lc.NATIVE_CONFIG_DIR} {lc.CONTAINER_CONFIG_DIR}\n" in text
     assert f"COPY {lc.NATIVE_ZENOH_DIR} {lc.CONTAINER_ZENOH_DIR}\n" in text
+
+
+def test_the_image_runs_as_a_user_that_owns_every_folder_it_writes():
+    text = (lc.REPO / "deploy/Dockerfile").read_text()
+    final = text[text.rindex("FROM ") :]
+    env = dict(re.findall(r"(\w+)=(\S+)", final[final.index("ENV ") : final.index("RUN ")]))
+    owned = re.search(r"chown -R sge:sge (.+)", final).group(1).split()
+    for folder in (env["HOME"], env["NUMBA_CACHE_DIR"], env["MPLCONFIGDIR"], lc.CONTAINER_STATE_DIR):
+        assert any(folder == o or folder.startswith(o + "/") for o in owned), folder
+    assert re.search(r"^USER sge$", final, re.M) and "RUN python -m app.warm" in final.split("USER sge")[1]
+    assert re.search(r"^WORKDIR /var/lib/sge$", final, re.M)  # results/... defaults land on the volumes
+
+
+@pytest.mark.parametrize("path", ["docker-compose.yml", "deploy/docker-compose.gpu.yml"])
+def test_compose_files_have_only_keys_docker_compose_1_29_accepts(path):
+    top = yaml.safe_load((lc.REPO / path).read_text())
+    assert {k for k in top if not k.startswith("x-")} <= {"services", "volumes", "networks"}, path
+
+
+@pytest.mark.skipif(shutil.which("docker-compose") is None, reason="Debian's docker-compose is not installed")
+@pytest.mark.parametrize("path", ["docker-compose.yml", "deploy/docker-compose.gpu.yml"])
+def test_docker_compose_1_29_reads_the_file(path):
+    done = subprocess.run(["docker-compose", "-f", path, "config", "-q"], cwd=lc.REPO, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_state_and_results_are_on_named_volumes():
+    volumes = yaml.safe_load((lc.REPO / "docker-compose.yml").read_text())["volumes"]
+    assert set(volumes) == {"state", "results"}
+    for name, svc in COMPOSE.items():
+        assert {"state:/var/lib/sge/state", "results:/var/lib/sge/results"} <= set(svc["volumes"]), name
+        for key, value in svc.get("environment", {}).items():
+            if key.endswith("_STATE_DIR"):
+                assert value.startswith(lc.CONTAINER_STATE_DIR + "/"), name
 
 
 def test_gpu_box_runs_segmentation_alone_over_mutual_tls():
@@ -144,3 +185,15 @@ def test_zenoh_configs_load_and_keep_multicast_scouting_off(name, mode, listen, 
     assert yaml.safe_load(config.get_json("connect/endpoints")) == connect
     if listen is not None:
         assert yaml.safe_load(config.get_json("listen/endpoints")) == listen
+
+
+def test_the_tls_override_gives_the_router_a_mutual_tls_listener_for_the_gpu_box():
+    router = yaml.safe_load((lc.REPO / "deploy/docker-compose.tls.yml").read_text())["services"]["router"]
+    config_path = router["command"][-1]
+    assert router["command"][:-1] == lc.container_command(ROUTER)[:-1] and lc.to_native_path(config_path).is_file()
+    assert router["ports"] == ["7448:7448"] and router["volumes"] == ["./deploy/tls:/etc/sge/tls:ro"]
+    config = zenoh.Config.from_file(str(lc.to_native_path(config_path)))
+    assert "tls/0.0.0.0:7448" in yaml.safe_load(config.get_json("listen/endpoints"))
+    tls = yaml.safe_load(config.get_json("transport/link/tls"))
+    assert tls["enable_mtls"] is True
+    assert all(tls[k].startswith("/etc/sge/tls/") for k in ("root_ca_certificate", "listen_certificate", "listen_private_key"))
