@@ -76,7 +76,7 @@ image: ## build sge:latest offline: wheels from deploy/wheelhouse, base pulled o
 test-deploy: setup ## build the image, run a mission in containers, swap a service mid-way, tear down (~10 min)
 	bash deploy/dockerd.sh start
 	$(MAKE) image
-	SGE_COMPOSE="$(COMPOSE)" $(PY) -m pytest -q -p no:cacheprovider deploy/tests; rc=$$?; bash deploy/dockerd.sh stop; exit $$rc
+	SGE_COMPOSE="$(COMPOSE)" $(PY) -m pytest -q -s -p no:cacheprovider deploy/tests; rc=$$?; bash deploy/dockerd.sh stop; exit $$rc
 
 up: ## start the core services with docker compose (build the image first: make image)
 	$(COMPOSE) up -d

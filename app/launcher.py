@@ -19,8 +19,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from app import launch_config as topo
+from app import preflight
 from app.launch_config import ProcessSpec
-from app.services import ROUTER, SERVICES, spec
+from app.services import ROUTER, SERVICES, ServiceSpec, spec
 from sge.runtime import StopRequest
 
 Sink = Callable[[str], None]
@@ -220,31 +221,42 @@ class Launcher:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     default_dir = topo.NATIVE_CONFIG_DIR if topo.NATIVE_CONFIG_DIR.is_dir() else topo.REPO / topo.NATIVE_CONFIG_DIR
-    p = argparse.ArgumentParser(prog="sge launch", description="run the SGE services as native processes")
+    p = preflight.Parser(prog="sge launch", description="run the SGE services as native processes")
     p.add_argument("--services", help="comma-separated names (default: every service whose entry point exists)")
     p.add_argument("--config-dir", type=Path, default=default_dir, help="where <service>.yaml files live")
     p.add_argument("--zenoh-dir", type=Path, default=default_dir.parent / topo.NATIVE_ZENOH_DIR.name)
-    p.add_argument("--max-seconds", type=float, help="stop everything after this many seconds")
-    p.add_argument("--restart-limit", type=int, default=3, help="restarts allowed per service within the window")
-    p.add_argument("--restart-window", type=float, default=60.0, help="seconds over which crashes are counted")
-    p.add_argument("--router-listen", default=topo.NATIVE_ROUTER_LISTEN, help="where the local router listens")
+    p.add_argument("--max-seconds", type=preflight.positive, help="stop everything after this many seconds")
+    p.add_argument("--restart-limit", type=preflight.natural, default=3, help="restarts allowed per service within the window")
+    p.add_argument("--restart-window", type=preflight.positive, default=60.0, help="seconds over which crashes are counted")
+    p.add_argument("--router-listen", type=preflight.endpoint, default=topo.NATIVE_ROUTER_LISTEN,
+                   help="where the local router listens")
     p.add_argument("--no-router", action="store_true", help="do not start a router (one runs elsewhere)")
     return p.parse_args(argv)
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+def chosen_services(args: argparse.Namespace) -> list[ServiceSpec]:
+    """The services to start, their config files and the router's checked; ValueError: what is wrong."""
     # By default the SGE topology; a baseline (frontier) replaces part of it and is asked for by name.
     names = args.services.split(",") if args.services else [n for n, s in SERVICES.items() if s.profile != "baseline"]
     try:
         chosen = [spec(n) for n in names]
     except KeyError as e:
-        print(f"sge launch: unknown service {e.args[0]!r}; known: {', '.join(SERVICES)}", file=sys.stderr)
-        return 2
+        raise ValueError(f"unknown service {e.args[0]!r}; known: {', '.join(SERVICES)}") from None
+    if len(set(names)) != len(names):
+        raise ValueError(f"--services {args.services}: a service named twice")
     chosen = [s for s in chosen if s.name != ROUTER.name]  # started anyway unless --no-router
-    missing = [str(p) for s in chosen if not (p := args.config_dir / f"{s.name}.yaml").is_file()]
-    if missing:
-        print(f"sge launch: missing config file(s): {', '.join(missing)}", file=sys.stderr)
+    preflight.check_configs(chosen, args.config_dir)
+    if not args.no_router:
+        preflight.check_router_config(args.zenoh_dir / "router.json5", "--zenoh-dir: router config")
+    return chosen
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        chosen = chosen_services(args)
+    except ValueError as e:
+        print(f"sge launch: {e}", file=sys.stderr)
         return 2
     router = None if args.no_router else args.router_listen
     launcher = Launcher(

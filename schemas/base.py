@@ -1,21 +1,38 @@
-"""Message base class, header and the typed numpy array field."""
+"""Message base class, header, the typed numpy array field and the bounded scalar types."""
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
+MAX_COORDINATE = 1e6  # m: a site a thousand kilometres across; a bit-flipped exponent lands far beyond
+MAX_STAMP = 1e12  # s: past any clock in seconds (Unix time in nanoseconds is refused, as it should be)
+MAX_NAME_LENGTH = 256  # frame ids, service, class, counter and topic names
+MAX_TEXT_LENGTH = 4096  # a reason or state: one sentence, with room for a long exception message
+MAX_ENTRIES = 4096  # counters, timings, config values: a service has a few per topic and per reason
+ANY_FINITE = sys.float_info.max  # as ``max_abs``: finite values, of any size
+
+Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
+Stamp = Annotated[float, Field(ge=-MAX_STAMP, le=MAX_STAMP, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Name = Annotated[str, Field(max_length=MAX_NAME_LENGTH)]
+Text = Annotated[str, Field(max_length=MAX_TEXT_LENGTH)]
+
 
 @dataclass(frozen=True)
 class ArraySpec:
-    """What an array field accepts: one dtype, a fixed number of dimensions, optional fixed trailing sizes."""
+    """What an array field accepts: one dtype, a fixed number of dimensions, optional fixed trailing sizes,
+    the largest size of each leading dimension and, for coordinates and stamps, the largest magnitude."""
 
     dtype: str
     ndim: int
     trailing: tuple[int, ...] = ()
+    max_leading: tuple[int, ...] = ()
+    max_abs: float | None = None  # every value finite and at most this in magnitude
 
     def check(self, value: Any) -> np.ndarray:
         arr = np.asarray(value)
@@ -31,12 +48,25 @@ class ArraySpec:
                 raise ValueError(f"expected {self.ndim} dimensions, got shape {arr.shape}")
         if self.trailing and arr.shape[arr.ndim - len(self.trailing) :] != self.trailing:
             raise ValueError(f"expected trailing shape {self.trailing}, got {arr.shape}")
+        if any(n > most for n, most in zip(arr.shape, self.max_leading, strict=False)):
+            limit = " x ".join(map(str, self.max_leading))
+            raise ValueError(f"shape {arr.shape} is over the size limit of {limit}")
+        if self.max_abs is not None and arr.size:
+            peak = np.abs(arr).max()  # NaN if any value is NaN, and NaN fails the comparison
+            if not peak <= self.max_abs:
+                raise ValueError(f"values must be finite and within +-{self.max_abs:g}, one is {peak:g}")
         return np.ascontiguousarray(arr)
 
 
-def Array(dtype: str, ndim: int, *trailing: int) -> Any:
-    """An ndarray field with a fixed dtype and rank, e.g. ``Array("float32", 2, 3)`` for N x 3 points."""
-    spec = ArraySpec(dtype, ndim, tuple(trailing))
+def Array(
+    dtype: str, ndim: int, *trailing: int, max_len: int | tuple[int, ...], max_abs: float | None = None
+) -> Any:
+    """An ndarray field with a fixed dtype and rank, e.g. ``Array("float32", 2, 3, max_len=1000)`` for at most
+    1000 x 3 points; ``max_len`` is a tuple for several leading dimensions (an image's height and width)."""
+    leading = max_len if isinstance(max_len, tuple) else (max_len,)
+    if len(leading) != ndim - len(trailing):
+        raise TypeError(f"max_len needs one limit per leading dimension, got {leading} for {ndim - len(trailing)}")
+    spec = ArraySpec(dtype, ndim, tuple(trailing), leading, max_abs)
     return Annotated[np.ndarray, PlainValidator(spec.check), spec]
 
 
@@ -49,8 +79,8 @@ class Header(BaseModel):
 
     model_config = ConfigDict(frozen=True)
 
-    stamp: float = 0.0
-    frame_id: str = "world"
+    stamp: Stamp = 0.0
+    frame_id: Name = "world"
     seq: int = Field(default=0, ge=0)
 
 

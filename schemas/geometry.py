@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, model_validator
 from scipy.spatial.transform import Rotation
+
+from schemas.base import Coordinate, Finite
+
+UNIT_TOLERANCE = 0.01  # on the squared norm, as tf2 checks a transform's quaternion
 
 
 class Vector3(BaseModel):
     model_config = ConfigDict(frozen=True)
 
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
+    x: Coordinate = 0.0
+    y: Coordinate = 0.0
+    z: Coordinate = 0.0
 
     def array(self) -> np.ndarray:
         return np.array([self.x, self.y, self.z])
@@ -23,12 +27,21 @@ class Vector3(BaseModel):
 
 
 class Quaternion(BaseModel):
+    """A rotation: of unit norm, since consumers read the yaw off the components without normalising."""
+
     model_config = ConfigDict(frozen=True)
 
-    x: float = 0.0
-    y: float = 0.0
-    z: float = 0.0
-    w: float = 1.0
+    x: Finite = 0.0
+    y: Finite = 0.0
+    z: Finite = 0.0
+    w: Finite = 1.0
+
+    @model_validator(mode="after")
+    def _unit(self) -> Quaternion:
+        norm2 = self.x * self.x + self.y * self.y + self.z * self.z + self.w * self.w
+        if abs(norm2 - 1.0) > UNIT_TOLERANCE:
+            raise ValueError(f"quaternion norm {norm2**0.5:.6g} is not 1 (squared within {UNIT_TOLERANCE})")
+        return self
 
 
 class Pose(BaseModel):

@@ -6,20 +6,26 @@ from typing import ClassVar
 
 from pydantic import Field
 
-from schemas.base import Array, Message
+from schemas.base import Array, Finite, Message, Name
 from schemas.geometry import Pose, Vector3
+
+MAX_CAMERA_SIDE = 4096  # px, a frame's width or height: past any robot camera (the simulator's is 320 x 240)
+CAMERA_FRAME = (MAX_CAMERA_SIDE, MAX_CAMERA_SIDE)
+MAX_POINTS = 2_000_000  # per cloud: a 128-beam LiDAR's turn is ~260k points (the simulator's 16 x 900)
+MAX_CLASSES = 256  # label ids are uint8
 
 
 class RgbImage(Message):
     SCHEMA: ClassVar[str] = "sge.RgbImage"
-    data: Array("uint8", 3, 3)  # H x W x 3, RGB order
+    # H x W x 3, RGB order; wider than a camera, as the sampler's debug image is three frames side by side
+    data: Array("uint8", 3, 3, max_len=(MAX_CAMERA_SIDE, 3 * MAX_CAMERA_SIDE))
 
 
 class DepthImage(Message):
     """Depth along the optical axis in metres; 0 or NaN where there is no return."""
 
     SCHEMA: ClassVar[str] = "sge.DepthImage"
-    data: Array("float32", 2)
+    data: Array("float32", 2, max_len=CAMERA_FRAME)  # not scanned for finiteness: NaN is a valid "no return"
 
 
 class LabelImage(Message):
@@ -27,21 +33,21 @@ class LabelImage(Message):
     segmentation may add each pixel's ``confidence`` (probability of its class, 0-1)."""
 
     SCHEMA: ClassVar[str] = "sge.LabelImage"
-    data: Array("uint8", 2)
-    classes: list[str] = Field(default_factory=list)
-    confidence: Array("float32", 2) | None = None
+    data: Array("uint8", 2, max_len=CAMERA_FRAME)
+    classes: list[Name] = Field(default_factory=list, max_length=MAX_CLASSES)
+    confidence: Array("float32", 2, max_len=CAMERA_FRAME) | None = None
 
 
 class CameraInfo(Message):
     """Pinhole intrinsics (optical frame: z forward, x right, y down) and the camera's pose on the base."""
 
     SCHEMA: ClassVar[str] = "sge.CameraInfo"
-    width: int = Field(gt=0)
-    height: int = Field(gt=0)
-    fx: float = Field(gt=0)
-    fy: float = Field(gt=0)
-    cx: float
-    cy: float
+    width: int = Field(gt=0, le=MAX_CAMERA_SIDE)
+    height: int = Field(gt=0, le=MAX_CAMERA_SIDE)
+    fx: float = Field(gt=0, allow_inf_nan=False)
+    fy: float = Field(gt=0, allow_inf_nan=False)
+    cx: Finite
+    cy: Finite
     depth_min: float = 0.1
     depth_max: float = 20.0
     mount: Pose = Pose()  # base_link -> camera optical frame
@@ -51,9 +57,9 @@ class PointCloud(Message):
     """xyz in ``header.frame_id``; optional per-point time (s, relative to the stamp) and intensity."""
 
     SCHEMA: ClassVar[str] = "sge.PointCloud"
-    xyz: Array("float32", 2, 3)
-    time: Array("float32", 1) | None = None
-    intensity: Array("float32", 1) | None = None
+    xyz: Array("float32", 2, 3, max_len=MAX_POINTS)  # not scanned for finiteness: consumers skip NaN returns
+    time: Array("float32", 1, max_len=MAX_POINTS) | None = None
+    intensity: Array("float32", 1, max_len=MAX_POINTS) | None = None
     sensor_pose: Pose | None = None  # sensor origin in header.frame_id (registered scans carry it)
 
 
@@ -64,7 +70,7 @@ class PoseStamped(Message):
 
 class Odometry(Message):
     SCHEMA: ClassVar[str] = "sge.Odometry"
-    child_frame_id: str = "base_link"
+    child_frame_id: Name = "base_link"
     pose: Pose = Pose()
     linear: Vector3 = Vector3()
     angular: Vector3 = Vector3()

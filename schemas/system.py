@@ -6,7 +6,10 @@ from typing import Any, ClassVar
 
 from pydantic import BaseModel, Field
 
-from schemas.base import Message
+from schemas.base import MAX_ENTRIES, Message, Name
+
+MAX_SEQUENCED_ITEMS = 10_000  # messages of one lockstep step for one service: a few per topic
+MAX_WAIT_S = 86_400.0  # a day: no lockstep step waits for a message that long
 
 
 class StageTiming(BaseModel):
@@ -18,27 +21,28 @@ class StageTiming(BaseModel):
 
 class Diagnostics(Message):
     SCHEMA: ClassVar[str] = "sge.Diagnostics"
-    service: str
+    service: Name
     uptime_s: float = 0.0
-    counters: dict[str, int] = Field(default_factory=dict)
-    timings: dict[str, StageTiming] = Field(default_factory=dict)
+    counters: dict[Name, int] = Field(default_factory=dict, max_length=MAX_ENTRIES)
+    timings: dict[Name, StageTiming] = Field(default_factory=dict, max_length=MAX_ENTRIES)
 
 
 class ConfigUpdate(Message):
     """New values for a running service's configuration (a partial dict, merged and validated)."""
 
     SCHEMA: ClassVar[str] = "sge.ConfigUpdate"
-    service: str
-    values: dict[str, Any] = Field(default_factory=dict)
+    service: Name
+    values: dict[Name, Any] = Field(default_factory=dict, max_length=MAX_ENTRIES)  # nesting and size: the codec's
 
 
 class SyncReply(Message):
     """A service's answer to the simulator's lockstep query, sent once it has nothing left to do."""
 
     SCHEMA: ClassVar[str] = "sge.SyncReply"
-    service: str
-    taken: dict[str, int] = Field(default_factory=dict)  # per topic path: messages handled, overwritten or undecodable
-    sent: dict[str, int] = Field(default_factory=dict)  # per topic path: messages published
+    service: Name
+    # per topic path: messages handled, overwritten or undecodable; messages published
+    taken: dict[Name, int] = Field(default_factory=dict, max_length=MAX_ENTRIES)
+    sent: dict[Name, int] = Field(default_factory=dict, max_length=MAX_ENTRIES)
     clock: float = -1.0  # s, the latest simulator clock it has received (-1: none yet)
 
 
@@ -48,8 +52,8 @@ class Sequenced(Message):
     one still on its way). The answer names, the same way, what the service published meanwhile."""
 
     SCHEMA: ClassVar[str] = "sge.Sequenced"
-    items: list[tuple[str, int]] = Field(default_factory=list)
-    wait_s: float = 1.0
+    items: list[tuple[Name, int]] = Field(default_factory=list, max_length=MAX_SEQUENCED_ITEMS)
+    wait_s: float = Field(1.0, ge=0, le=MAX_WAIT_S)
 
 
 class SimClock(Message):
@@ -61,7 +65,7 @@ class SimMetrics(Message):
     """The benchmark metrics, defined as the CMU exploration environment defines them."""
 
     SCHEMA: ClassVar[str] = "sge.SimMetrics"
-    world: str = ""
+    world: Name = ""
     explored_volume: float = 0.0  # m^3, 0.5 m voxels that ever held a LiDAR return
     explorable_volume: float = 0.0
     coverage: float = 0.0  # per cent of explorable
@@ -69,4 +73,4 @@ class SimMetrics(Message):
     time: float = 0.0  # s since the first 0.2 m of motion
     stuck_events: int = 0
     collisions: int = 0
-    class_share: dict[str, float] = Field(default_factory=dict)  # share of path per class
+    class_share: dict[Name, float] = Field(default_factory=dict, max_length=MAX_ENTRIES)  # share of path per class

@@ -11,12 +11,17 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sge.bus import Bus
 from sge.node import Node
 from sge.settings import ServiceSettings
 
+if TYPE_CHECKING:
+    from sge.bus.session import ZenohBus
+
 log = logging.getLogger("sge.runtime")
+LINK_CHECK_S = 2.0  # how often a service checks that it still reaches its router; its first check too
 
 
 class StopRequest(threading.Event):
@@ -61,6 +66,23 @@ def parse_args(service: str, argv: list[str] | None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+class RouterLink:
+    """Says once that a service cannot reach what it connects to (a peer's Zenoh keeps trying), and
+    once that it can again: otherwise a service started before its router waits without a word."""
+
+    def __init__(self, bus: ZenohBus, service: str, endpoints: list[str]):
+        self.bus, self.service, self.endpoints = bus, service, ", ".join(endpoints)
+        self.linked = True  # nothing is said while the first check finds the link up
+
+    def check(self) -> None:
+        linked = self.bus.linked()
+        if linked and not self.linked:
+            log.info("%s reached %s", self.service, self.endpoints)
+        elif not linked and self.linked:
+            log.warning("%s cannot reach %s (is the router up?); Zenoh keeps trying", self.service, self.endpoints)
+        self.linked = linked
+
+
 def _received(bus: Bus) -> int:
     return sum(v for k, v in bus.counters.items() if k.startswith("received.") and ".config" not in k)
 
@@ -82,10 +104,15 @@ def main(
         return 0
     setup_logging(config.log_level, args.log_format)
 
-    from sge.bus.session import ZenohBus  # here, so that importing the runtime loads no transport
+    # Here, so that importing the runtime loads no transport.
+    from sge.bus.session import TransportError, ZenohBus
 
     stop = StopRequest(service)
-    bus = ZenohBus(config.robot, config.zenoh)
+    try:
+        bus = ZenohBus(config.robot, config.zenoh)
+    except TransportError as e:  # a malformed endpoint, or a client whose router is not there
+        print(f"sge-{service}: cannot start: Zenoh: {e}", file=sys.stderr)
+        return 2
     try:
         try:
             node = node_cls(bus, config)
@@ -94,6 +121,8 @@ def main(
             return 2
         bus.declare_alive(service)
         bus.timer(config.diagnostics_period_s, node.publish_diagnostics)
+        if config.zenoh.connect:
+            bus.timer(LINK_CHECK_S, RouterLink(bus, service, config.zenoh.connect).check)
         log.info("%s started (robot %s, zenoh %s)", service, config.robot, config.zenoh.mode)
         started = time.monotonic()
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, Literal, Self
 
 import yaml
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, ValidationError
 from pydantic_settings import BaseSettings, PydanticBaseSettingsSource, SettingsConfigDict
 
 
@@ -57,15 +57,15 @@ class ServiceSettings(BaseSettings):
 
     @classmethod
     def load(cls, path: Path | None = None, **overrides: Any) -> Self:
-        values: dict[str, Any] = {}
-        if path is not None:
-            loaded = yaml.safe_load(Path(path).read_text()) or {}
-            if not isinstance(loaded, dict):
-                raise ValueError(f"{path}: expected a mapping at the top level, got {type(loaded).__name__}")
-            values = loaded
+        """The file's values over the defaults, ``overrides`` over both; ``ConfigError`` names the file
+        and the failing key."""
+        values = {} if path is None else read_yaml(path)
         # Merge onto the defaults, so a partial mapping (one entry of a table) keeps the rest of it.
         defaults = cls.model_construct().model_dump()
-        return cls(**deep_merge(deep_merge(defaults, values), overrides))
+        try:
+            return cls(**deep_merge(deep_merge(defaults, values), overrides))
+        except ValidationError as e:
+            raise ConfigError(f"{path or cls.__name__}: {one_line(e)}") from None
 
     def updated(self, values: dict[str, Any]) -> Self:
         """A validated copy with ``values`` merged in (a run-time configuration message)."""
@@ -73,6 +73,42 @@ class ServiceSettings(BaseSettings):
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be used, in one line: the file with line and column, or the failing key."""
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """A YAML file's top-level mapping (empty for an empty file)."""
+    try:
+        loaded = yaml.safe_load(Path(path).read_text())
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read it ({e.strerror})") from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
+        raise ConfigError(f"{where}: {e.problem or e.context}") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: {' '.join(str(e).split())}") from None
+    if loaded is None:
+        return {}
+    if not isinstance(loaded, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(loaded).__name__}")
+    return loaded
+
+
+def one_line(error: ValidationError) -> str:
+    """Each failing key with pydantic's reason (and the value, when it is short), on one line."""
+    parts = []
+    for e in error.errors():
+        key = ".".join(map(str, e["loc"])) or "(top level)"
+        value = e.get("input")
+        shown = f" (got {value!r})" if isinstance(value, str | int | float | bool) and len(repr(value)) <= 60 else ""
+        parts.append(f"{key}: {e['msg']}{shown}")
+    return "; ".join(parts)
 
 
 def service_config(service: str) -> SettingsConfigDict:

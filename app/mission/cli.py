@@ -14,6 +14,7 @@ from pathlib import Path
 import yaml
 
 from app import launch_config as topo
+from app import preflight
 from app.launcher import Launcher
 from app.mission.config import MissionConfig
 from app.mission.latency import LatencyProbe
@@ -22,9 +23,9 @@ from app.mission.monitor import Monitor
 from app.mission.report import write_results
 from app.mission.variants import ABLATIONS, run_values
 from app.services import SERVICES, mission_services
-from sge.bus.session import ZenohBus, listen_endpoints
+from sge.bus.session import ZenohBus
 from sge.runtime import StopRequest
-from sge.settings import ZenohSettings, deep_merge
+from sge.settings import ZenohSettings, deep_merge, read_yaml
 
 STALL_S = 180.0  # wall seconds without sim-time progress before a lock-stepped mission is given up
 
@@ -50,13 +51,13 @@ class WallLimit:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="sge run", description="run a full SGE exploration mission in the simulator")
+    p = preflight.Parser(prog="sge run", description="run a full SGE exploration mission in the simulator")
     p.add_argument("--world", default="campus", help="generator name (campus, forest_trail, mine, indoor, box) or a mesh file")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=preflight.natural, default=0)
     p.add_argument("--planner", choices=["sge", "sge_uniform", "frontier"], default="sge")
     p.add_argument("--ablation", action="append", default=[], choices=sorted(ABLATIONS))
-    p.add_argument("--budget", type=float, default=1800.0, help="sim seconds before the mission is stopped")
-    p.add_argument("--rtf", type=float, default=4.0, help="the simulator's real-time factor (lock-stepped: at most this)")
+    p.add_argument("--budget", type=preflight.positive, default=1800.0, help="sim seconds before the mission is stopped")
+    p.add_argument("--rtf", type=preflight.positive, default=4.0, help="the simulator's real-time factor (lock-stepped: at most this)")
     p.add_argument("--lockstep", choices=["exact", "settle", "off"], default="exact",
                    help="exact: the simulator hands every message to the services in the in-memory bus's order "
                         "(the same mission as in memory); settle: they take messages as they come and each step "
@@ -71,7 +72,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                         "(deploy/zenoh/router-tls.json5); its listen endpoints join the loopback one")
     p.add_argument("--profile", choices=["full", "fast"], default="full", help="fast: lighter sensors (benchmarks)")
     p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
-    p.add_argument("--robot", default="robot")
+    p.add_argument("--robot", type=preflight.key_chunk, default="robot")
     p.add_argument("--verbose", action="store_true", help="echo every service's log lines here")
     return p.parse_args(argv)
 
@@ -83,16 +84,18 @@ def free_port() -> int:
 
 
 def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
-    """One YAML per service: the deploy/config file, this mission's values, and this run's bus and folders."""
-    out.mkdir(parents=True, exist_ok=True)
+    """One YAML per service: the deploy/config file, this mission's values, and this run's bus and folders.
+    Every one is validated before any is written (``ConfigError``: the file and line, or the key)."""
+    configs = {}
     for name in mission_services(mission.planner):
         spec = SERVICES[name]
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
-        base = yaml.safe_load(base_file.read_text()) if base_file.is_file() else {}
         run = run_values(mission, spec, mission.results_dir / "state", stepped=mission.stepped)
         run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
-        values = deep_merge(base or {}, run)
-        spec.config_class.load(None, **values)  # fail here, with the reason, rather than in a child process
+        spec.config_class.load(base_file if base_file.is_file() else None, **run)  # here, not in a child process
+        configs[name] = deep_merge(read_yaml(base_file) if base_file.is_file() else {}, run)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, values in configs.items():
         (out / f"{name}.yaml").write_text(yaml.safe_dump(values, sort_keys=False))
 
 
@@ -105,12 +108,11 @@ def topology(mission: MissionConfig, args: argparse.Namespace, out: Path, endpoi
     zenoh_dir = topo.REPO / topo.NATIVE_ZENOH_DIR
     extra: list[str] = []
     if args.router_config:
-        if not args.router_config.is_file():
-            raise ValueError(f"--router-config {args.router_config}: no such file")
+        listen = preflight.check_router_config(args.router_config, "--router-config")
         zenoh_dir = out / "zenoh"
         zenoh_dir.mkdir(exist_ok=True)
         shutil.copyfile(args.router_config, zenoh_dir / "router.json5")
-        extra = [e for e in listen_endpoints(args.router_config) if e != endpoint]
+        extra = [e for e in listen if e != endpoint]
     specs = topo.topology([n for n in names if n not in args.remote], out / "config", zenoh_dir, endpoint)
     if extra:
         router = specs[0]
@@ -118,16 +120,28 @@ def topology(mission: MissionConfig, args: argparse.Namespace, out: Path, endpoi
     return specs
 
 
-def main(argv: list[str]) -> int:
-    args = parse_args(argv)
+def prepare(args: argparse.Namespace, endpoint: str) -> tuple[MissionConfig, list[topo.ProcessSpec]]:
+    """Everything checked, and the configs written, before any process starts; ValueError: what is wrong."""
     mission = MissionConfig(world=args.world, seed=args.seed, planner=args.planner, ablations=args.ablation,
                             budget_s=args.budget, real_time_factor=args.rtf, lockstep=args.lockstep, results_dir=args.results, robot=args.robot,
                             profile=args.profile, segmentation=args.segmentation)
-    out = mission.results_dir
-    out.mkdir(parents=True, exist_ok=True)
-    shutil.rmtree(out / "state", ignore_errors=True)  # a new mission; saved state serves restarts within it
+    preflight.check_world(mission.world)
+    preflight.check_writable(mission.results_dir)
+    specs = topology(mission, args, mission.results_dir, endpoint)
+    write_configs(mission, mission.results_dir / "config", endpoint)
+    return mission, specs
+
+
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    write_configs(mission, out / "config", endpoint)
+    try:
+        mission, specs = prepare(args, endpoint)
+    except ValueError as e:
+        print(f"sge run: {e}", file=sys.stderr)
+        return 2
+    out = mission.results_dir
+    shutil.rmtree(out / "state", ignore_errors=True)  # a new mission; saved state serves restarts within it
     log_file = open(out / "services.log", "w")
 
     def sink(line: str) -> None:
@@ -136,11 +150,6 @@ def main(argv: list[str]) -> int:
         if args.verbose or line.startswith("[launch]"):
             print(line, file=sys.stderr, flush=True)
 
-    try:
-        specs = topology(mission, args, out, endpoint)
-    except ValueError as e:
-        print(f"sge run: {e}", file=sys.stderr)
-        return 2
     if args.remote and mission.lockstep == "exact":
         flags = " ".join(f"SGE_{name.upper()}_SEQUENCED=true" for name in args.remote)
         print(f"sge run: --lockstep exact: start the remote services with {flags}, so that they take messages "
@@ -175,7 +184,8 @@ def main(argv: list[str]) -> int:
         bus.close()
         log_file.close()
     latency = probe.report()
-    result = write_results(out, mission, monitor.record, {"end": reason, "latency": latency, "transport": "zenoh"})
+    result = write_results(out, mission, monitor.record, {"end": reason, "latency": latency, "transport": "zenoh",
+                                                           "monitor_dropped": monitor.dropped})
     print(json.dumps({k: result[k] for k in ("explored_volume", "coverage", "distance", "time", "stuck_events")}))
     print(f"mission ended: {reason}; results in {out}", file=sys.stderr)
     if launcher.failed:

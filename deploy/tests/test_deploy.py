@@ -116,7 +116,9 @@ def project(tmp_path):
         "no sge:latest image: run make image (make test-deploy does)"
     compose("down", "-v", "--remove-orphans")
     yield tmp_path
-    print(compose("--profile", "sim", "logs", "--no-color", "--tail", "20"))
+    logs = REPO / "results/deploy/compose.log"
+    logs.parent.mkdir(parents=True, exist_ok=True)
+    logs.write_text(compose("--profile", "sim", "logs", "--no-color"))
     if (tmp_path / "gpu-box.yml").exists():
         compose("down", "-v", "--remove-orphans", project=GPU_PROJECT, base=tmp_path / "gpu-box.yml")
     compose("--profile", "sim", "down", "-v", "--remove-orphans")

@@ -12,6 +12,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
+from schemas.exploration import MAX_WAYPOINTS
 from schemas.regions import ExploredVoxels, TabooRegions
 from services.planner.goal_list import AddResult, DropPolicy, GoalList, Waypoint
 from services.planner.tsp import SolverSettings, cheapest_insertion, solve_receding
@@ -22,7 +23,7 @@ ReturnTo = Literal["none", "origin", "mission_start"]
 class PlannerParams(SolverSettings):
     """The algorithm's parameters (the service config adds transport and state settings)."""
 
-    max_nodes: int = Field(100, ge=1)  # the paper's real-time bound on the goal list
+    max_nodes: int = Field(100, ge=1, le=MAX_WAYPOINTS)  # the paper's real-time bound on the goal list; a Plan holds it
     drop_policy: DropPolicy = "oldest"  # what goes when the list is full (see goal_list.py)
     merge_radius: float = Field(1.0, ge=0)  # m; a new waypoint this close to a kept one is not added
     # The cost of ending the route: "none" = zero (paper default, open path), else the distance

@@ -13,7 +13,7 @@ visited, failed, bound lowered), and on odometry only once the robot has moved
 written to the state file before the plan goes out, so a restarted planner continues the mission.
 
 Counters are ``<what>.<reason>``: ``rejected.*`` new waypoints refused, ``removed.*`` goals taken off
-the list, ``dropped.*`` messages refused whole.
+the list, ``dropped.*`` messages refused whole, ``state_rejected.*`` a state file moved aside at start.
 """
 
 from __future__ import annotations
@@ -26,9 +26,10 @@ from schemas.regions import TabooRegions
 from services.planner import polish
 from services.planner.config import PlannerConfig
 from services.planner.core import GoalRoute, Planner
-from services.planner.state import load_state, save_state
+from services.planner.state import CorruptState, load_state, save_state
 from sge.bus import Bus
 from sge.node import Node
+from sge.state_files import move_aside
 
 
 class PlannerNode(Node):
@@ -183,29 +184,38 @@ class PlannerNode(Node):
             self.count("state_save_failed", "could not save state to %s: %s", path, e)
 
     def _restore(self) -> None:
-        """Continue the saved mission: same goal list, ids, regions and order; republish the last plan."""
+        """Continue the saved mission: same goal list, ids, regions and order; republish the last plan.
+        A file that does not restore whole is moved aside and the planner starts empty: never fatal."""
         path = self.config.state_path()
         if path is None or not path.exists():
             return
         try:
             extra = load_state(self.planner, path)
-        except ValueError as e:
-            self.count("state_load_failed", "starting empty: %s", e)
+            plan = self._saved_plan(extra) if self.planner.order else None
+        except CorruptState as e:
+            self.planner = Planner(self.config)  # the saved plan may fail after the planner took the state
+            self.counters[f"state_rejected.{e.reason}"] += 1
+            aside = move_aside(path)
+            where = f"moved to {aside.name}" if aside else "could not be moved aside"
+            self.log.warning("starting empty: rejected state file %s (%s, %s): %s", path, e.reason, where, e)
             return
         self.counters["state_restored"] += 1
         self.seq = int(extra.get("seq", 0))
         self.solved_at = None if extra.get("solved_at") is None else np.array(extra["solved_at"])
         self.log.info("restored %d waypoints from %s", len(self.planner.goals), path)
-        if self.planner.order:
-            self._publish(self._saved_plan(extra))
+        if plan is not None:
+            self._publish(plan)
 
     def _saved_plan(self, extra: dict) -> Plan:
         waypoints = [self.planner.goals.get(i) for i in self.planner.order]
-        return Plan(
-            header=Header(stamp=self.planner.now, frame_id="world", seq=self.seq),
-            ids=np.array(self.planner.order, dtype=np.int64),
-            points=np.array([w.point for w in waypoints]).reshape(-1, 3),
-            source_stamps=np.array([w.stamp for w in waypoints], dtype=float),
-            cost=float(extra.get("plan_cost", 0.0)),
-            solve_ms=float(extra.get("plan_solve_ms", 0.0)),
-        )
+        try:
+            return Plan(
+                header=Header(stamp=self.planner.now, frame_id="world", seq=int(extra.get("seq", 0))),
+                ids=np.array(self.planner.order, dtype=np.int64),
+                points=np.array([w.point for w in waypoints]).reshape(-1, 3),
+                source_stamps=np.array([w.stamp for w in waypoints], dtype=float),
+                cost=float(extra.get("plan_cost", 0.0)),
+                solve_ms=float(extra.get("plan_solve_ms", 0.0)),
+            )
+        except ValueError as e:  # pydantic's validation errors among them
+            raise CorruptState(f"the saved plan is an invalid message: {e}") from e

@@ -23,3 +23,11 @@ class StaleGoal(UnknownGoal):
     """Status for a goal this supervisor issued earlier and has moved on from (normal, not a fault)."""
 
     reason = "stale_goal"
+
+
+class CorruptState(SupervisorError, ValueError):
+    """A state file that cannot be read back, or holds what no mission saves; ``reason`` says which."""
+
+    def __init__(self, message: str, reason: str = "invalid"):
+        super().__init__(message)
+        self.reason = reason  # unreadable, malformed, version or invalid

@@ -16,6 +16,7 @@ import numpy as np
 from schemas import ExploredUpdate, Header
 from schemas.voxels import pack, packable
 from schemas.voxels import unpack as _unpack
+from services.supervisor import checks
 
 
 def unpack(keys: np.ndarray) -> np.ndarray:
@@ -91,8 +92,8 @@ class ExploredRegion:
 
     @classmethod
     def from_state(cls, state: dict) -> ExploredRegion:
-        region = cls(state["voxel_size"], state["radius"])
-        voxels = np.asarray(state["voxels"], dtype=np.int64).reshape(-1, 3)
+        region = cls(checks.positive(state["voxel_size"]), checks.positive(state["radius"]))
+        voxels = checks.voxels(state["voxels"])
         ok = packable(voxels)
         region.skipped = int(len(ok) - ok.sum())
         keys = pack(voxels[ok]).tolist()

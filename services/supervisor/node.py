@@ -22,7 +22,7 @@ from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
 from services.supervisor.errors import ClockWentBack, StaleGoal, SupervisorError
 from services.supervisor.mission import MissionState
-from services.supervisor.persistence import CorruptState, StateFiles
+from services.supervisor.persistence import StateFiles
 from services.supervisor.snapshot import from_state, to_state_parts
 from sge.bus import Bus
 from sge.node import Node
@@ -54,21 +54,17 @@ class SupervisorNode(Node):
         return self.core.mission
 
     def _load(self) -> Supervisor:
+        """The newest saved mission that restores whole; files that do not are moved aside, never fatal."""
         if self.files is None:
             return Supervisor(self.config, self.counters)
-        try:
-            state = self.files.load()
-        except CorruptState as e:
-            self.counters["state_corrupt"] += 1
-            self.log.error("starting a new mission, the saved state is unreadable: %s", e)
-            state = None
-        if self.files.recent_unreadable:
-            self.counters["state_recent_unreadable"] += 1
-            self.log.warning("the recent state file is unreadable: resuming from the last durable state")
-        if state is None:
+        mission = self.files.load(from_state)
+        for bad in self.files.rejected:
+            self.counters[f"state_rejected.{bad.error.reason}"] += 1
+            aside = f"moved to {bad.moved_to.name}" if bad.moved_to else "could not be moved aside"
+            self.log.warning("rejected state file %s (%s, %s): %s", bad.path, bad.error.reason, aside, bad.error)
+        if mission is None:
             return Supervisor(self.config, self.counters)
         self.counters["state_restored"] += 1
-        mission = from_state(state)
         self.log.info("resumed mission: state %s, goal %d, %d taboo regions", mission.state, mission.goal_counter,
                       len(mission.taboo))
         return Supervisor(self.config, self.counters, mission)

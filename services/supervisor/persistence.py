@@ -7,6 +7,10 @@ fsync, renamed onto a name that no longer exists (ext4 flushes a file renamed ov
 instead of ~10. A killed process loses nothing (the page cache survives it), a power cut at worst the
 last seconds of those. A recent file names the durable file it extends (a digest of its text) and a
 sequence number; the newest that reads back whole and extends the current durable file is used.
+
+A file that cannot be read back or that the restore refuses is moved aside (renamed, never deleted)
+and the next newest is tried: the recent files extending the durable one, the durable one, then
+older recent files. When the durable file is lost, the recent files are the newest state there is.
 """
 
 from __future__ import annotations
@@ -14,15 +18,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
+
+from services.supervisor.errors import CorruptState
+from sge.state_files import move_aside
 
 STATE_FILE = "supervisor.json"
 RECENT_FILES = ("supervisor.recent.0.json", "supervisor.recent.1.json")
 STATE_VERSION = 1
-
-
-class CorruptState(ValueError):
-    """The state file exists but cannot be read back."""
 
 
 def state_path(state_dir: Path) -> Path:
@@ -40,13 +46,15 @@ def encode_state(state: dict, encoded: dict[str, str] | None = None) -> str:
     return text[:-1] + extra + "}"
 
 
-def decode_state(text: str, where: Path) -> dict:
+def decode_state(text: str) -> dict:
     try:
         state = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise CorruptState(f"{where}: {e}") from e
-    if not isinstance(state, dict) or state.pop("version", None) != STATE_VERSION:
-        raise CorruptState(f"{where}: not a version {STATE_VERSION} supervisor state")
+    except (ValueError, RecursionError) as e:  # not JSON, or an integer too long to read
+        raise CorruptState(f"not JSON: {e}", "malformed") from e
+    if not isinstance(state, dict):
+        raise CorruptState("not a JSON object", "malformed")
+    if state.pop("version", None) != STATE_VERSION:
+        raise CorruptState(f"not a version {STATE_VERSION} supervisor state", "version")
     return state
 
 
@@ -76,11 +84,28 @@ def write_fresh(path: Path, text: str) -> None:
 
 def read_text(path: Path) -> str | None:
     try:
-        return path.read_text()
+        return path.read_bytes().decode()
     except FileNotFoundError:
         return None
     except OSError as e:
-        raise CorruptState(f"{path}: {e}") from e
+        raise CorruptState(str(e), "unreadable") from e
+    except UnicodeDecodeError as e:
+        raise CorruptState(f"not text: {e}", "malformed") from e
+
+
+@dataclass
+class Rejected:
+    path: Path
+    error: CorruptState
+    moved_to: Path | None
+
+
+@dataclass(eq=False)
+class Saved:
+    path: Path
+    state: dict
+    base: str | None = None  # a recent file's: the digest of the durable file it extends
+    seq: int = 0  # a recent file's
 
 
 class StateFiles:
@@ -88,7 +113,7 @@ class StateFiles:
         self.dir = Path(state_dir)
         self.base: str | None = None  # digest of the durable file that recent saves extend; set by load()
         self.seq = 0  # of the last recent save
-        self.recent_unreadable = False  # the last load found a recent file it could not read
+        self.rejected: list[Rejected] = []  # the files the last load moved aside
 
     def save(self, state: dict, encoded: dict[str, str] | None = None, durable: bool = True) -> None:
         if durable:
@@ -100,33 +125,56 @@ class StateFiles:
             text = encode_state({"base": self.base, "seq": self.seq, **state}, encoded)
             write_fresh(recent_paths(self.dir)[self.seq % len(RECENT_FILES)], text)
 
-    def load(self) -> dict | None:
-        """The latest saved state, None when there is none; CorruptState when the durable file is unreadable."""
-        path = state_path(self.dir)
-        text = read_text(path)
-        self.base = digest(text)
-        durable = None if text is None else decode_state(text, path)
+    def load(self, restore: Callable[[dict], Any] = dict) -> Any:
+        """What ``restore`` makes of the newest saved state it accepts (it raises CorruptState to refuse
+        one), None when there is none."""
+        self.rejected = []
+        durable, text = self._durable()
         recent = self._recent()
-        self.seq = max((r["seq"] for r in recent), default=0)
-        extending = [r for r in recent if r["base"] == self.base]
-        if not extending:
-            return durable
-        newest = max(extending, key=lambda r: r["seq"])
-        return {key: value for key, value in newest.items() if key not in ("base", "seq")}
+        self.seq = max((r.seq for r in recent), default=0)
+        self.base = digest(text)
+        extending = [r for r in recent if durable is not None and r.base == self.base]
+        older = [r for r in recent if r not in extending]
+        for saved in [*extending, *([durable] if durable else []), *older]:
+            try:
+                return restore(saved.state)
+            except CorruptState as e:
+                self._reject(saved.path, e)
+                if saved is durable:
+                    self.base = None  # recent saves from now on extend no durable file
+        return None
 
-    def _recent(self) -> list[dict]:
-        self.recent_unreadable = False
+    def _durable(self) -> tuple[Saved | None, str | None]:
+        """The durable file and its text, when it reads back whole."""
+        path = state_path(self.dir)
+        try:
+            text = read_text(path)
+            return (None, None) if text is None else (Saved(path, decode_state(text)), text)
+        except CorruptState as e:
+            self._reject(path, e)
+            return None, None
+
+    def _recent(self) -> list[Saved]:
+        """The recent files that read back whole, newest first."""
         found = []
         for path in recent_paths(self.dir):
             try:
                 text = read_text(path)
-                state = None if text is None else decode_state(text, path)
-            except CorruptState:
-                self.recent_unreadable = True
-                continue
-            if state is not None and "base" in state and isinstance(state.get("seq"), int):
-                found.append(state)
-        return found
+                if text is not None:
+                    found.append(_recent_state(path, decode_state(text)))
+            except CorruptState as e:
+                self._reject(path, e)
+        return sorted(found, key=lambda r: r.seq, reverse=True)
+
+    def _reject(self, path: Path, error: CorruptState) -> None:
+        self.rejected.append(Rejected(path, error, move_aside(path)))
+
+
+def _recent_state(path: Path, state: dict) -> Saved:
+    """A recent file's state, without the digest and sequence number it carries besides."""
+    if "base" not in state or not isinstance(state["base"], str | None) or type(state.get("seq")) is not int:
+        raise CorruptState("a recent state without the digest it extends and its sequence number")
+    return Saved(path, state, state.pop("base"), state.pop("seq"))
 
 
 def save_state(state_dir: Path, state: dict, encoded: dict[str, str] | None = None) -> None:

@@ -6,6 +6,7 @@ import networkx as nx
 import numpy as np
 
 from schemas import Header, RelocationGraph
+from services.supervisor import checks
 
 
 class TraversedGraph:
@@ -96,10 +97,13 @@ class TraversedGraph:
 
     @classmethod
     def from_state(cls, state: dict) -> TraversedGraph:
-        graph = cls(state["node_spacing"], state["connect_radius"])
-        graph.positions = np.asarray(state["positions"], dtype=np.float64).reshape(-1, 3)
-        graph.graph.add_nodes_from(range(len(graph.positions)))
-        graph.graph.add_weighted_edges_from((int(a), int(b), float(w)) for a, b, w in state["edges"])
+        graph = cls(checks.positive(state["node_spacing"]), checks.positive(state["connect_radius"]))
+        graph.positions = checks.points(state["positions"])
+        n = len(graph.positions)
+        graph.graph.add_nodes_from(range(n))
+        graph.graph.add_weighted_edges_from(
+            [(checks.index(a, n), checks.index(b, n), checks.length(w)) for a, b, w in checks.items(state["edges"])]
+        )
         return graph
 
     def __len__(self) -> int:

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from schemas import Header, TabooList
+from services.supervisor import checks
 
 
 def taboo_duration(
@@ -55,7 +56,11 @@ class TabooStore:
     @classmethod
     def from_state(cls, state: list[dict]) -> TabooStore:
         store = cls()
-        store.entries = [TabooEntry(tuple(e["centre"]), e["half_size"], e["created"], e["expires"]) for e in state]
+        store.entries = [
+            TabooEntry(checks.point(e["centre"]), checks.length(e["half_size"]), checks.number(e["created"]),
+                       checks.number(e["expires"]))
+            for e in checks.items(state)
+        ]
         return store
 
     def __len__(self) -> int:

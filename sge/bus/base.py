@@ -15,6 +15,11 @@ Handler = Callable[[Message], None]
 log = logging.getLogger("sge.bus")
 
 
+def worth_logging(n: int) -> bool:
+    """The 1st, 10th, 100th... time a repeated event happens: logged, so that a stream of them cannot flood."""
+    return str(n).rstrip("0") == "1"
+
+
 @functools.lru_cache(maxsize=4096)
 def key_matches(pattern: str, key: str) -> bool:
     """Zenoh-style matching: ``*`` is one chunk, ``**`` any number of chunks."""
@@ -41,12 +46,15 @@ class Bus(ABC):
         return topic.key(self.robot, service)
 
     def _decode(self, topic: Topic, key: str, payload: bytes) -> Message | None:
-        """Decode or drop: a bad message is logged once and counted, never raised into the service."""
+        """Decode or drop: a bad message is counted and logged (the 1st, 10th, 100th...), never raised
+        into the service."""
         try:
             msg = decode(payload, topic.model)
         except DecodeError as e:
-            self.counters[f"dropped.decode.{topic.path}"] += 1
-            log.warning("dropped message on %s: %s", key, e)
+            counter = f"dropped.decode.{topic.path}"
+            self.counters[counter] += 1
+            if worth_logging(self.counters[counter]):
+                log.warning("dropped message on %s: %s [%s #%d]", key, e, counter, self.counters[counter])
             return None
         self.counters[f"received.{topic.path}"] += 1
         return msg

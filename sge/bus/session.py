@@ -27,7 +27,7 @@ from zenoh import shm
 from schemas import Message, encode
 from schemas.codec import encode_into
 from schemas.keys import HEALTH, Stream, Topic
-from sge.bus.base import Bus, Handler
+from sge.bus.base import Bus, Handler, worth_logging
 from sge.settings import ZenohSettings
 
 TransportError = zenoh.ZError  # what opening a session or a query raises
@@ -173,7 +173,7 @@ class ZenohBus(Bus):
         except (AttributeError, struct.error):
             counter = f"dropped.unsequenced.{sub.topic.path}"
             self.counters[counter] += 1
-            if str(self.counters[counter]).rstrip("0") == "1":  # 1st, 10th, 100th...
+            if worth_logging(self.counters[counter]):
                 log.warning("dropped a message on %s without a sequence number: a sequenced bus needs one [%s #%d]",
                             key, counter, self.counters[counter])
             return
@@ -193,8 +193,11 @@ class ZenohBus(Bus):
                     del held[older]
                     self.counters[f"overwritten.{path}"] += 1
             if found is None:
-                self.counters[f"dropped.never_arrived.{path}"] += 1
-                log.warning("message %d on %s did not arrive within %.1f s", seq, path, wait_s)
+                counter = f"dropped.never_arrived.{path}"
+                self.counters[counter] += 1
+                if worth_logging(self.counters[counter]):
+                    log.warning("message %d on %s did not arrive within %.1f s [%s #%d]", seq, path, wait_s,
+                                counter, self.counters[counter])
                 continue
             sub, key, payload = found
             sub.deliver(key, payload)
@@ -248,6 +251,11 @@ class ZenohBus(Bus):
                     if msg is not None:
                         replies.append(msg)
         return replies
+
+    def linked(self) -> bool:
+        """Whether this session reaches a router or another peer now."""
+        info = self.session.info
+        return bool(list(info.routers_zid()) or list(info.peers_zid()))
 
     def declare_alive(self, service: str) -> None:
         self._entities.append(self.session.liveliness().declare_token(HEALTH.format(robot=self.robot, service=service)))

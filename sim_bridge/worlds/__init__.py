@@ -31,12 +31,17 @@ def make_world(name: str, seed: int = 0, **params) -> World:
 
 def load_world(spec: str, seed: int = 0) -> World:
     """A generator name, or a path to an OBJ/PLY/STL/DAE/glTF/GLB file."""
+    check_world(spec)
     if spec in _GENERATORS:
         return make_world(spec, seed=seed)
-    if Path(spec).is_file():
-        from sim_bridge.mesh_import import load_mesh
+    from sim_bridge.mesh_import import load_mesh
 
-        world = load_mesh(spec)
-        world.seed = seed
-        return world
-    raise ValueError(f"{spec!r} is neither a world ({', '.join(WORLDS)}) nor a mesh file")
+    world = load_mesh(spec)
+    world.seed = seed
+    return world
+
+
+def check_world(spec: str) -> None:
+    """``ValueError`` unless ``load_world`` takes ``spec`` (a generator name or a file), without building it."""
+    if spec not in _GENERATORS and not Path(spec).is_file():
+        raise ValueError(f"{spec!r} is neither a world ({', '.join(WORLDS)}) nor a mesh file")

@@ -93,8 +93,11 @@ def test_bad_batches_are_counted_not_raised(tmp_path):
     d.odom(0.0, 0, 0)
     d.waypoints(1.0, [[1, 0, 0], [2, 0, 0]], utility=np.ones(1, dtype=np.float32))
     assert d.node.counters["dropped.malformed_batch"] == 1
-    d.waypoints(1.5, [[1, 0, 0], [np.nan, 0, 0]])
-    assert d.node.counters["rejected.not_finite"] == 1 and d.plans[-1].ids.tolist() == [0]
+    nan = ValidatedWaypoints(header=Header(stamp=1.5), points=np.array([[1.0, 0, 0], [0, 0, 0]]),
+                             utility=np.ones(2, np.float32))
+    nan.points[1, 0] = np.nan  # what a bit flip could send: the codec drops it
+    d.send(WAYPOINTS, nan)
+    assert d.node.counters["dropped.decode.validator/waypoints"] == 1 and not d.node.planner.goals
 
 
 def test_malformed_taboo_list_is_dropped_and_logged_and_the_planner_goes_on(tmp_path, caplog):
@@ -177,7 +180,7 @@ def test_restarted_planner_resumes_the_same_mission(tmp_path):
 def test_unreadable_state_starts_empty(tmp_path):
     (tmp_path / "planner.npz").write_bytes(b"not a state file")
     d = Driver(tmp_path)
-    assert d.node.counters["state_load_failed"] == 1 and len(d.node.planner.goals) == 0
+    assert d.node.counters["state_rejected.malformed"] == 1 and len(d.node.planner.goals) == 0
     d.odom(0.0, 0, 0)
     d.waypoints(1.0, [[3, 0, 0]])
     assert d.plans[-1].ids.tolist() == [0]

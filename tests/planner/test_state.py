@@ -5,7 +5,7 @@ import pytest
 
 from schemas.regions import TabooRegions
 from services.planner.core import Planner, PlannerParams
-from services.planner.state import load_state, save_state
+from services.planner.state import CorruptState, load_state, save_state
 
 
 def small_planner(points) -> Planner:
@@ -52,7 +52,7 @@ def test_a_state_file_with_a_bad_taboo_list_leaves_the_planner_untouched(tmp_pat
     arrays["taboo_half_sizes"] = np.ones(3)
     np.savez(path, **arrays)
     restored = Planner(PlannerParams())
-    with pytest.raises(ValueError, match="taboo list lengths differ"):
+    with pytest.raises(CorruptState, match="taboo_half_sizes: a float64 array of shape"):
         load_state(restored, path)
     assert len(restored.goals) == 0 and len(restored.explored) == 0
 

@@ -3,7 +3,17 @@
 import numpy as np
 import pytest
 
-from schemas import CameraInfo, ConfigUpdate, DepthImage, Header, LabelImage, Odometry, Pose
+from schemas import (
+    CameraInfo,
+    ConfigUpdate,
+    DepthImage,
+    Header,
+    LabelImage,
+    Odometry,
+    Pose,
+    Quaternion,
+    Vector3,
+)
 from schemas.classes import CLASS_ID, CLASSES
 from schemas.keys import CAMERA_INFO, CANDIDATES, CONFIG, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
 from services.sampler.config import SamplerConfig
@@ -179,7 +189,7 @@ def test_same_seed_same_candidates():
         ("camera_size_mismatch", "dropped.size_mismatch"),
         ("no_camera_info", "dropped.no_camera_info"),
         ("stale_pose", "dropped.stale_pose"),
-        ("zero_quaternion", "dropped.bad_pose"),
+        ("zero_quaternion", "dropped.decode.odometry/odom"),
     ],
 )
 def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case, counter, caplog):
@@ -191,7 +201,9 @@ def test_unusable_frames_are_dropped_and_counted_and_the_node_keeps_running(case
     elif case == "no_camera_info":
         rig.frame(1.0, camera=False)
     elif case == "zero_quaternion":
-        rig.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose(orientation={"w": 0.0})))
+        zero = Quaternion.model_construct(x=0.0, y=0.0, z=0.0, w=0.0)  # the codec refuses it
+        rig.send(ODOM, Odometry.model_construct(header=Header(stamp=1.0), pose=Pose.model_construct(
+            position=Vector3(), orientation=zero)))
         rig.frame(1.0, odom=False)
     else:
         rig.send(ODOM, Odometry(header=Header(stamp=0.0), pose=POSE))

@@ -1,6 +1,6 @@
 import numpy as np
 
-from schemas import HazardPoints, NavGoal, Vector3
+from schemas import HazardPoints, Header, NavGoal, Vector3
 from sim_bridge.config import NavSettings
 from sim_bridge.height_grid import HeightGrid
 from sim_bridge.sim import Simulator
@@ -81,7 +81,9 @@ def test_hazard_cells_from_the_sampler_keep_the_planner_out_of_mud(tmp_path):
 def test_hazard_points_off_the_window_or_not_finite_are_ignored(tmp_path, box):
     sim = Simulator(sim_config(tmp_path), box)
     grid = sim.nav.grid
-    sim.on_hazards(HazardPoints(points=np.array([[np.nan, 0.0, 0.0], [1e9, 0.0, 0.0], [np.inf, -np.inf, 0.0]]), cell=0.25))
+    # The codec refuses these; the simulator, called in-process, still ignores them.
+    bad = np.array([[np.nan, 0.0, 0.0], [1e9, 0.0, 0.0], [np.inf, -np.inf, 0.0]])
+    sim.on_hazards(HazardPoints.model_construct(header=Header(), points=bad, cell=0.25))
     assert not grid.hazard.any()
     sim.on_hazards(HazardPoints(points=np.array([[2.1, -5.1, 0.0]]), cell=0.25))
     i, j = grid.to_index((2.1, -5.1))

@@ -341,7 +341,9 @@ def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
         sup.observe_nav_status(status(99, "reached", 1.0))
     with pytest.raises(InvalidInput):
         sup.observe_plan(Plan(ids=np.arange(2), points=np.zeros((1, 3)), source_stamps=np.zeros(2)))
-    sup.observe_plan(plan([np.nan, 0, 0], [4, 0, 0], ids=[5, 6]))
+    # The codec refuses such a plan; the core, called in-process, still holds against one.
+    sup.observe_plan(Plan.model_construct(ids=np.array([5, 6]), points=np.array([[np.nan, 0, 0], [4, 0, 0]]),
+                                          source_stamps=np.zeros(2)))
     assert sup.counters["plan_points_invalid"] == 1 and [t.waypoint_id for t in sup.mission.plan] == [6]
     with pytest.raises(ClockWentBack):
         sup.observe_odom(sup.mission.now - 60.0, np.zeros(3))

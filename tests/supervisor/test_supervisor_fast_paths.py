@@ -109,10 +109,11 @@ def test_an_unreadable_recent_file_falls_back_to_the_durable_one(tmp_path):
     for path in recent_paths(tmp_path):
         path.write_text('{"version": 1, "base": ')  # cut short by a power loss
     loader = StateFiles(tmp_path)
-    assert loader.load()["now"] == 1.0 and loader.recent_unreadable
+    assert loader.load()["now"] == 1.0
+    assert [(r.path, r.error.reason) for r in loader.rejected] == [(p, "malformed") for p in recent_paths(tmp_path)]
     state_path(tmp_path).write_text("")
-    with pytest.raises(CorruptState):
-        StateFiles(tmp_path).load()
+    loader = StateFiles(tmp_path)
+    assert loader.load() is None and isinstance(loader.rejected[0].error, CorruptState)
 
 
 def test_before_any_durable_save_the_recent_file_is_the_state(tmp_path):

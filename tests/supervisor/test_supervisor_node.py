@@ -3,7 +3,7 @@ import logging
 
 import numpy as np
 
-from schemas import Header, NavStatus, Odometry, Plan, PointCloud, Pose
+from schemas import Header, NavStatus, Odometry, Plan, PointCloud, Pose, Quaternion, Vector3
 from schemas.keys import (
     EXPLORED,
     NAV_GOAL,
@@ -126,7 +126,8 @@ def test_look_around_goals_carry_the_heading_from_odometry():
 def test_bad_inputs_are_logged_and_counted():
     h = Harness()
     h.odom(0.0, 0.0)
-    h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(float("nan"), 0.0)))
+    nan = Pose.model_construct(position=Vector3.model_construct(x=float("nan"), y=0.0, z=0.0), orientation=Quaternion())
+    h.send(ODOM, Odometry.model_construct(header=Header(stamp=1.0), pose=nan))  # what a bit flip could send
     h.plan(ids=[])
     h.status(42, "reached", 1.0)
     h.plan([5, 0, 0], ids=[1])
@@ -137,7 +138,7 @@ def test_bad_inputs_are_logged_and_counted():
     h.scan(1.0, [[np.nan, 0.0, 0.0]])
     h.send(PLAN, Plan(ids=np.arange(3), points=np.zeros((1, 3)), source_stamps=np.zeros(1)))
     c = h.node.counters
-    assert c["dropped.odom.invalid_input"] == 1
+    assert c["dropped.decode.odometry/odom"] == 1  # the codec refuses a NaN pose
     assert c["dropped.nav_status.unknown_goal"] == 1
     assert c["dropped.plan.invalid_input"] == 1
     assert c["dropped.nav_status.stale_goal"] == 1
@@ -153,11 +154,11 @@ def test_repeated_failures_log_their_1st_and_10th_time_and_stale_goals_only_at_d
     h.status(1, "failed", 0.5)
     with caplog.at_level(logging.DEBUG, logger="sge.supervisor"):
         for k in range(12):
-            h.send(ODOM, Odometry(header=Header(stamp=1.0 + k), pose=Pose.planar(float("nan"), 0.0)))
+            h.send(PLAN, Plan(ids=np.arange(3), points=np.zeros((1, 3)), source_stamps=np.zeros(1)))
             h.status(1, "failed", 1.0 + k)
-    assert h.node.counters["dropped.odom.invalid_input"] == h.node.counters["dropped.nav_status.stale_goal"] == 12
+    assert h.node.counters["dropped.plan.invalid_input"] == h.node.counters["dropped.nav_status.stale_goal"] == 12
     logged = [(r.levelno, r.getMessage().split(":")[0]) for r in caplog.records if "dropped" in r.getMessage()]
-    assert logged == [(logging.WARNING, "dropped odom"), (logging.DEBUG, "dropped nav_status")] * 2
+    assert logged == [(logging.WARNING, "dropped plan"), (logging.DEBUG, "dropped nav_status")] * 2
 
 
 def test_clock_going_back_starts_a_new_mission():
@@ -208,7 +209,7 @@ def test_restarted_supervisor_resumes_with_identical_state(tmp_path):
 def test_corrupt_state_starts_a_new_mission(tmp_path):
     state_path(tmp_path).write_text("{not json")
     h = Harness(state_dir=tmp_path)
-    assert h.node.counters["state_corrupt"] == 1 and h.node.mission.goal_counter == 0
+    assert h.node.counters["state_rejected.malformed"] == 1 and h.node.mission.goal_counter == 0
     h.odom(0.0, 0.0)
     h.plan([5, 0, 0], ids=[1])
     assert json.loads(state_path(tmp_path).read_text())["goal_counter"] == 1

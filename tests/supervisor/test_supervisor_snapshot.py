@@ -65,7 +65,7 @@ def test_the_test_mission_sets_every_field():
 def test_a_snapshot_round_trips_every_field_through_the_state_file():
     mission, _ = mission_in_full()
     text = encode_state(*to_state_parts(mission))
-    back = from_state(decode_state(text, "test"))
+    back = from_state(decode_state(text))
     for f in dataclasses.fields(MissionState):
         assert typed(getattr(back, f.name)) == typed(getattr(mission, f.name)), f.name
     assert encode_state(*to_state_parts(back)) == text

@@ -88,10 +88,12 @@ def test_checks_run_in_order_and_each_reason_is_counted():
         [4.0, 0.0, 0.5],  # on the box
         [0.0, 5.0, 0.0],  # in the taboo cube
         [-2.5, 0.5, 0.0],  # explored
-        [np.nan, 0.0, 0.0],
+        [0.0, 0.0, 0.0],  # made NaN below: the codec refuses it, the validator called in-process still holds
         [30.0, 5.0, 0.5],  # outside the box and would also fail later checks: boundary wins
     ]
-    out, verdict = v.validate(candidates(points))
+    msg = candidates(points)
+    msg.points[5, 0] = np.nan
+    out, verdict = v.validate(msg)
     assert verdict.reasons.tolist() == ["", "boundary", "obstacle", "taboo", "explored", "invalid", "boundary"]
     assert out.rejected == {"boundary": 2, "obstacle": 1, "taboo": 1, "explored": 1, "invalid": 1}
     assert out.points.tolist() == [[1.0, -2.0, 0.0]]

@@ -77,13 +77,15 @@ def test_bad_inputs_are_counted_not_raised():
     h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=flat(extent=2.0).astype(np.float32)))
     bad = candidates([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0]], 2.0).model_copy(update={"utility": np.ones(1, np.float32)})
     h.send(CANDIDATES, bad)
-    h.send(CANDIDATES, candidates([[np.nan, 0.0, 0.0], [1.0, 0.0, 0.0]], 3.0))
+    nan = candidates([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], 3.0)
+    nan.points[0, 0] = np.nan  # what a bit flip could send: the codec drops it
+    h.send(CANDIDATES, nan)
     h.send(TABOO, TabooList(centres=np.zeros((1, 3)), half_sizes=np.zeros(2), expires=np.zeros(1)))
     assert h.node.counters["dropped.no_robot_pose"] == 1
     assert h.node.counters["dropped.malformed_candidates"] == 1
+    assert h.node.counters["dropped.decode.sampler/candidates"] == 1
     assert h.node.counters["dropped.malformed_taboo"] == 1
-    assert [m.rejected for m in h.out] == [{"malformed_candidates": 2}, {"invalid": 1}]
-    assert h.out[1].points.tolist() == [[1.0, 0.0, 0.0]]
+    assert [m.rejected for m in h.out] == [{"malformed_candidates": 2}]
 
 
 def test_node_asks_for_the_taboo_list_and_explored_set_on_start():

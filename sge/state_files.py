@@ -1,0 +1,18 @@
+"""What every service that keeps state does with a file it cannot trust: keep it, out of the way."""
+
+from __future__ import annotations
+
+import os
+from datetime import UTC, datetime
+from pathlib import Path
+
+
+def move_aside(path: Path) -> Path | None:
+    """Rename a rejected file to ``<name>.bad-<UTC time>`` beside it (never deleted); None when that failed."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S.%fZ")
+    aside = path.with_name(f"{path.name}.bad-{stamp}")
+    try:
+        os.rename(path, aside)
+    except OSError:
+        return None
+    return aside
