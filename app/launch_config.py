@@ -96,12 +96,14 @@ def client_env(service: ServiceSpec, endpoint: str = f"tcp/router:{ROUTER_PORT}"
     return {f"{prefix}MODE": "client", f"{prefix}CONNECT": json.dumps([endpoint]), f"{prefix}LISTEN": "[]"}
 
 
+def state_env(service: ServiceSpec, state_root: str | Path) -> dict[str, str]:
+    """A service that keeps state keeps it in ``<state_root>/<name>``; the others need nothing."""
+    return {f"SGE_{service.name.upper()}_STATE_DIR": f"{state_root}/{service.name}"} if service.keeps_state else {}
+
+
 def container_env(service: ServiceSpec) -> dict[str, str]:
     """A compose service's environment: a client of the router, keeping its state on the state volume."""
-    env = client_env(service)
-    if service.keeps_state:
-        env[f"SGE_{service.name.upper()}_STATE_DIR"] = f"{CONTAINER_STATE_DIR}/{service.name}"
-    return env
+    return client_env(service) | state_env(service, CONTAINER_STATE_DIR)
 
 
 def port_of(endpoint: str) -> int:
@@ -113,14 +115,16 @@ def topology(
     config_dir: Path = NATIVE_CONFIG_DIR,
     zenoh_dir: Path = NATIVE_ZENOH_DIR,
     router_listen: str | None = NATIVE_ROUTER_LISTEN,
+    state_root: Path | None = None,
 ) -> list[ProcessSpec]:
-    """The native processes for these services, the router first unless ``router_listen`` is None."""
+    """The native processes for these services, the router first unless ``router_listen`` is None; with
+    ``state_root``, the services that keep state keep it there."""
     services = ([ROUTER] if router_listen else []) + [spec(n) for n in names if n != ROUTER.name]
     return [
         ProcessSpec(
             name=s.name,
             argv=tuple(native_command(s, config_dir, zenoh_dir)),
-            env=native_env(s, router_listen) if router_listen else {},
+            env=(native_env(s, router_listen) if router_listen else {}) | (state_env(s, state_root) if state_root else {}),
             ready_port=port_of(router_listen) if s is ROUTER else None,
         )
         for s in services

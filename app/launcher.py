@@ -16,6 +16,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from datetime import UTC, datetime
 from pathlib import Path
 
 from app import launch_config as topo
@@ -231,7 +232,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--router-listen", type=preflight.endpoint, default=topo.NATIVE_ROUTER_LISTEN,
                    help="where the local router listens")
     p.add_argument("--no-router", action="store_true", help="do not start a router (one runs elsewhere)")
+    p.add_argument("--state", type=Path, help="the mission's state folder, to resume it (default: a new folder, "
+                                              "results/launch/<UTC time>/state)")
     return p.parse_args(argv)
+
+
+def state_folder(given: Path | None) -> Path:
+    """The planner's and supervisor's state: a new mission's own folder unless one is given to resume."""
+    folder = given or Path("results/launch") / datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ") / "state"
+    preflight.check_writable(folder, "--state")
+    return folder
 
 
 def chosen_services(args: argparse.Namespace) -> list[ServiceSpec]:
@@ -255,12 +265,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         chosen = chosen_services(args)
+        state = state_folder(args.state)
     except ValueError as e:
         print(f"sge launch: {e}", file=sys.stderr)
         return 2
     router = None if args.no_router else args.router_listen
+    print(f"[launch] mission state in {state} (sge launch --state {state} resumes it)", file=sys.stderr)
     launcher = Launcher(
-        topo.topology([s.name for s in chosen], args.config_dir, args.zenoh_dir, router),
+        topo.topology([s.name for s in chosen], args.config_dir, args.zenoh_dir, router, state.resolve()),
         restart_limit=args.restart_limit, restart_window_s=args.restart_window,
     )  # fmt: skip
     stop = StopRequest("launch")

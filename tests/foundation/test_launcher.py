@@ -10,7 +10,7 @@ import threading
 import pytest
 
 from app.launch_config import REPO, ProcessSpec, topology
-from app.launcher import Launcher, main
+from app.launcher import Launcher, main, state_folder
 
 from .conftest import PY, free_port, group_members, healthy, loopback_config, process_alive, wait_until
 
@@ -130,3 +130,20 @@ def test_natively_the_services_join_the_router_the_launcher_starts():
     assert specs["odometry"].env == {"SGE_ODOMETRY_ZENOH__CONNECT": '["tcp/127.0.0.1:4321"]'}
     assert specs["sim_bridge"].env == {"SGE_SIM_BRIDGE_ZENOH__CONNECT": '["tcp/127.0.0.1:4321"]'}
     assert [s.name for s in topology(["odometry"], router_listen=None)] == ["odometry"]
+
+
+def test_services_that_keep_state_get_the_missions_state_folder(tmp_path):
+    specs = {s.name: s for s in topology(["planner", "supervisor", "sampler"], state_root=tmp_path / "state")}
+    assert specs["planner"].env["SGE_PLANNER_STATE_DIR"] == f"{tmp_path}/state/planner"
+    assert specs["supervisor"].env["SGE_SUPERVISOR_STATE_DIR"] == f"{tmp_path}/state/supervisor"
+    assert not any(k.endswith("_STATE_DIR") for k in specs["sampler"].env)
+
+
+def test_each_launch_is_a_new_mission_unless_a_state_folder_is_given(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    first = state_folder(None)
+    assert first.is_dir() and first.parts[:2] == ("results", "launch") and first.name == "state"
+    assert state_folder(first) == first  # resumed
+    (tmp_path / "a-file").write_text("")
+    with pytest.raises(ValueError, match="--state"):
+        state_folder(tmp_path / "a-file" / "state")
