@@ -13,7 +13,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "seg": ("app.seg.cli", "learned segmentation: dataset, train, eval"),
     "sampler": ("services.sampler.cli", "sampler tools: explain a saved frame"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
-    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg"),
+    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults"),
 }
 
 

@@ -14,6 +14,7 @@ BENCHMARKS = {
     "latency": "bench.latency",
     "manager": "bench.manager",
     "seg": "bench.seg",
+    "faults": "bench.faults",
 }
 
 
