@@ -4,12 +4,12 @@ and counted, and the planner starts empty and goes on; a good file still restore
 import io
 import json
 import logging
-import random
 
 import numpy as np
 import pytest
 
 from tests.planner.test_node import Driver, mission_phase_one, snapshot
+from tests.system.mutations import damaged_copies
 
 
 def saved_mission(tmp_path):
@@ -112,13 +112,7 @@ def test_a_waypoint_at_2_6e188_no_longer_reaches_the_solver_after_a_restart(tmp_
 def test_no_truncation_or_bit_flip_of_the_state_file_stops_the_planner(tmp_path):
     _, path = saved_mission(tmp_path)
     good = path.read_bytes()
-    rng = random.Random(5)
-    damages = [good[:n] for n in range(0, len(good), max(1, len(good) // 30))]
-    for _ in range(100):
-        flipped = bytearray(good)
-        flipped[rng.randrange(len(good))] ^= 1 << rng.randrange(8)
-        damages.append(bytes(flipped))
-    for bad in damages:
+    for bad in damaged_copies(good, seed=5, truncations=30, flips=100):
         for stale in tmp_path.glob("*.bad-*"):
             stale.unlink()
         path.write_bytes(bad)

@@ -3,13 +3,13 @@ counted, and the supervisor starts from the newest good file, or a new mission w
 
 import json
 import logging
-import random
 
 import pytest
 from test_supervisor_node import Harness, run_mission_until_restart
 
 from services.supervisor.persistence import recent_paths, state_path
 from services.supervisor.snapshot import to_state, to_state_parts
+from tests.system.mutations import damaged_copies
 
 
 def saved_mission(tmp_path):
@@ -152,13 +152,7 @@ def test_no_truncation_or_bit_flip_of_the_state_file_stops_the_supervisor(tmp_pa
     saved_mission(tmp_path)
     path = state_path(tmp_path)
     good = path.read_bytes()
-    rng = random.Random(3)
-    damages = [good[:n] for n in range(0, len(good), max(1, len(good) // 40))]
-    for _ in range(150):
-        flipped = bytearray(good)
-        flipped[rng.randrange(len(good))] ^= 1 << rng.randrange(8)
-        damages.append(bytes(flipped))
-    for bad in damages:
+    for bad in damaged_copies(good, seed=3, truncations=40, flips=150):
         for stale in tmp_path.glob("*.bad-*"):
             stale.unlink()
         path.write_bytes(bad)

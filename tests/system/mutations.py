@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import random
 import struct
 
 import numpy as np
@@ -153,3 +154,14 @@ def mutate(rng: np.random.Generator, valid: bytes, others: list[bytes]) -> tuple
     """One mutation of ``valid`` (``others``: valid messages of other schemas)."""
     mutation = MUTATIONS[rng.integers(len(MUTATIONS))]
     return mutation.__name__, mutation(rng, valid, others)
+
+
+def damaged_copies(good: bytes, seed: int, truncations: int, flips: int) -> list[bytes]:
+    """A saved file cut at ``truncations`` even points and with ``flips`` single bits flipped (seeded)."""
+    rng = random.Random(seed)
+    damages = [good[:n] for n in range(0, len(good), max(1, len(good) // truncations))]
+    for _ in range(flips):
+        flipped = bytearray(good)
+        flipped[rng.randrange(len(good))] ^= 1 << rng.randrange(8)
+        damages.append(bytes(flipped))
+    return damages
