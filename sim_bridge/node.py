@@ -112,8 +112,8 @@ class SimNode(Node):
             return self.bus.published_since()
         reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=wait_s), service, lockstep.call_timeout_s)
         if reply is None:
-            self.count(f"lockstep.no_answer.{service}", "%s did not answer within %.1f s: its messages are lost",
-                       service, lockstep.call_timeout_s)
+            self.count(f"lockstep.no_answer.{service}", "%s did not answer (it is down, or took over %.1f s): "
+                       "its messages are lost", service, lockstep.call_timeout_s)
             return []
         return reply.items
 
