@@ -14,6 +14,7 @@ import numpy as np
 from schemas import Diagnostics, Header, Sequenced, StageTiming, SyncReply
 from schemas.keys import CLOCK, CONFIG, DELIVER, DIAGNOSTICS, SYNC
 from sge.bus import Bus
+from sge.bus.base import worth_logging
 from sge.settings import ServiceSettings
 
 DECODE_DROPS = "dropped.decode."
@@ -114,7 +115,7 @@ class Node:
         """Count a repeated event and log its 1st, 10th, 100th... occurrence, so a 30 Hz stream cannot flood."""
         self.counters[counter] += 1
         n = self.counters[counter]
-        if str(n).rstrip("0") == "1":
+        if worth_logging(n):
             self.log.log(level, f"{message} [{counter} #{n}]", *args)
 
     def publish_diagnostics(self) -> None:
