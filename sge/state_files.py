@@ -7,6 +7,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 
+class CorruptState(ValueError):
+    """A state file that cannot be read back, or holds what the service never saves; ``reason`` says which."""
+
+    def __init__(self, message: str, reason: str = "invalid"):
+        super().__init__(message)
+        self.reason = reason  # unreadable, malformed, version or invalid
+
+
 def move_aside(path: Path) -> Path | None:
     """Rename a rejected file to ``<name>.bad-<UTC time>`` beside it (never deleted); None when that failed."""
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S.%fZ")

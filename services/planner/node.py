@@ -26,10 +26,10 @@ from schemas.regions import TabooRegions
 from services.planner import polish
 from services.planner.config import PlannerConfig
 from services.planner.core import GoalRoute, Planner
-from services.planner.state import CorruptState, load_state, save_state
+from services.planner.state import load_state, save_state
 from sge.bus import Bus
 from sge.node import Node
-from sge.state_files import move_aside
+from sge.state_files import CorruptState, move_aside
 
 
 class PlannerNode(Node):

@@ -22,18 +22,11 @@ from schemas.base import MAX_COORDINATE, MAX_STAMP
 from schemas.regions import ExploredVoxels, TabooRegions
 from services.planner.core import Planner
 from services.planner.goal_list import Waypoint
+from sge.state_files import CorruptState
 
 VERSION = 1
 META = ("next_id", "now", "voxel_size", "robot", "home", "order", "extra")
 ARRAYS = ("ids", "points", "stamps", "utility", "explored", "taboo_centres", "taboo_half_sizes", "taboo_expires")
-
-
-class CorruptState(ValueError):
-    """A state file that cannot be read back, or holds what no planner saves; ``reason`` says which."""
-
-    def __init__(self, message: str, reason: str = "invalid"):
-        super().__init__(message)
-        self.reason = reason  # unreadable, malformed, version or invalid
 
 
 @dataclass

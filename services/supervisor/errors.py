@@ -1,5 +1,7 @@
 """The supervisor's typed failures; the node maps each ``reason`` to a counter and a log line."""
 
+from sge import state_files
+
 
 class SupervisorError(Exception):
     """Base of the supervisor's failures."""
@@ -25,9 +27,5 @@ class StaleGoal(UnknownGoal):
     reason = "stale_goal"
 
 
-class CorruptState(SupervisorError, ValueError):
-    """A state file that cannot be read back, or holds what no mission saves; ``reason`` says which."""
-
-    def __init__(self, message: str, reason: str = "invalid"):
-        super().__init__(message)
-        self.reason = reason  # unreadable, malformed, version or invalid
+class CorruptState(SupervisorError, state_files.CorruptState):
+    """A supervisor state file that cannot be read back, or holds what no mission saves."""
