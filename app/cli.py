@@ -12,6 +12,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("sim_bridge.cli", "simulator tools: view, dataset"),
     "seg": ("app.seg.cli", "learned segmentation: dataset, train, eval"),
     "sampler": ("services.sampler.cli", "sampler tools: explain a saved frame"),
+    "odom": ("app.odom.cli", "LiDAR odometry: evaluate KISS-ICP against ground truth"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
     "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults"),
 }

@@ -15,6 +15,7 @@ BENCHMARKS = {
     "manager": "bench.manager",
     "seg": "bench.seg",
     "faults": "bench.faults",
+    "odom": "bench.odom",
 }
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 from pydantic import Field
 
@@ -68,9 +68,16 @@ class PoseStamped(Message):
     pose: Pose = Pose()
 
 
+# few_points: too little structure to register; degenerate: a horizontal direction the geometry does not
+# fix (a straight corridor or tunnel); jump: moved further than the vehicle can drive between two scans;
+# wheel_prior: the base's odometry gave the motion prior
+OdometryFlag = Literal["few_points", "degenerate", "jump", "wheel_prior"]
+
+
 class Odometry(Message):
     SCHEMA: ClassVar[str] = "sge.Odometry"
     child_frame_id: Name = "base_link"
     pose: Pose = Pose()
     linear: Vector3 = Vector3()
     angular: Vector3 = Vector3()
+    flags: list[OdometryFlag] = Field(default_factory=list, max_length=4)

@@ -34,3 +34,11 @@ class PoseBuffer:
         if abs(self.stamps[best] - stamp) > tolerance:
             raise StalePose(f"nearest pose is {abs(self.stamps[best] - stamp):.3f} s from the stamp {stamp:.3f}")
         return self.poses[best]
+
+    def covering(self, start: float, end: float, tolerance: float) -> tuple[list[float], list[Pose]]:
+        """The poses from the last one at or before ``start`` to the first at or after ``end`` (for
+        interpolating over a sweep); StalePose when either end has none within the tolerance."""
+        self.at(start, tolerance), self.at(end, tolerance)
+        first = max(bisect.bisect_right(self.stamps, start) - 1, 0)
+        last = min(bisect.bisect_left(self.stamps, end), len(self.stamps) - 1)
+        return self.stamps[first : last + 1], self.poses[first : last + 1]

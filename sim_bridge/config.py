@@ -21,6 +21,21 @@ class LidarSettings(_Section):
     height: float = 0.75  # m above base_link (on the ground)
     rate_hz: float = Field(5.0, gt=0)
     offset_s: float = 0.0  # first sweep's stamp
+    # True: each column cast from the vehicle's pose at its firing time, as a spinning LiDAR on a moving
+    # robot measures, per-point times kept (KISS-ICP missions: app.mission.variants.KISS_SENSORS).
+    # False: the whole sweep from the pose at its stamp, no per-point times (ground-truth odometry needs
+    # no deskewing, and the measured benchmark missions stay what they were)
+    motion_distortion: bool = False
+
+
+class WheelOdometrySettings(_Section):
+    """The base's own odometry: integrated wheel speeds with a real base's errors."""
+
+    enabled: bool = True
+    scale_error: float = 0.02  # distance reads this much long, the whole mission (tyre radius)
+    slip_sigma: float = Field(0.03, ge=0)  # relative noise on each step's distance
+    yaw_scale_error: float = 0.03  # turns read this much large (track width)
+    yaw_sigma_deg: float = Field(0.2, ge=0)  # noise on each step's turn
 
 
 class CameraSettings(_Section):
@@ -103,7 +118,11 @@ class SimConfig(ServiceSettings):
     explorable_volume: bool = True  # compute (or load from cache) the ground truth for coverage
     cache_dir: str = "results/cache"
     camera_enabled: bool = True
+    # goals and hazards come in the robot's odometry frame: the navigation stack reads odometry and
+    # drives to where the estimate puts them (False: world frame, which ground-truth odometry is)
+    odometry_frame: bool = False
     lidar: LidarSettings = LidarSettings()
+    wheel_odometry: WheelOdometrySettings = WheelOdometrySettings()
     camera: CameraSettings = CameraSettings()
     vehicle: VehicleSettings = VehicleSettings()
     nav: NavSettings = NavSettings()

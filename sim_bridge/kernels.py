@@ -128,8 +128,9 @@ def depth(ranges, group, dirs_z, noise, dropout_draw, rel_sigma, dropout, depth_
 
 
 @njit(cache=True, nogil=True)
-def lidar_returns(ranges, faces, dirs, dirs_world, origin, noise, sigma, min_range, max_range, face_class, ray_time):
-    """Noisy returns within range: points in the lidar frame, time, points in the world, class, ray index."""
+def lidar_returns(ranges, faces, dirs, dirs_world, origins, noise, sigma, min_range, max_range, face_class, ray_time):
+    """Noisy returns within range: points in the lidar frame, time, points in the world, class, ray index.
+    ``origins``: one row for every ray, or one per ray."""
     n = 0
     for i in range(len(ranges)):
         r = ranges[i] + noise[i] * sigma
@@ -140,13 +141,15 @@ def lidar_returns(ranges, faces, dirs, dirs_world, origin, noise, sigma, min_ran
     time = np.empty(n, np.float32)
     classes = np.empty(n, np.uint8)
     ray = np.empty(n, np.int64)
+    one = origins.shape[0] == 1
     k = 0
     for i in range(len(ranges)):
         r = ranges[i] + noise[i] * sigma
         if faces[i] >= 0 and r >= min_range and r <= max_range:
+            o = 0 if one else i
             for c in range(3):
                 points[k, c] = dirs[i, c] * r
-                world[k, c] = origin[c] + dirs_world[i, c] * np.float64(r)
+                world[k, c] = origins[o, c] + dirs_world[i, c] * np.float64(r)
             time[k] = ray_time[i]
             classes[k] = face_class[faces[i]]
             ray[k] = i

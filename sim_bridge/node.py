@@ -3,7 +3,7 @@ import time
 from collections import Counter
 
 from schemas import HazardPoints, NavGoal, Sequenced
-from schemas.keys import CONFIG, DELIVER, HAZARDS, METRICS, NAV_GOAL, SYNC, TOPICS, Stream
+from schemas.keys import CONFIG, DELIVER, HAZARDS, METRICS, NAV_GOAL, ODOM, SYNC, TOPICS, Stream
 from sge.bus import Bus
 from sge.node import Node
 from sim_bridge.config import SimConfig
@@ -31,6 +31,8 @@ class SimNode(Node):
         self._sequence: Sequence | None = None  # see _deliver_all
         bus.subscribe(NAV_GOAL, self.on_goal)
         bus.subscribe(HAZARDS, self.on_hazards)
+        if config.odometry_frame:
+            bus.subscribe(ODOM, self.sim.on_odometry)
         bus.serve(METRICS, self.sim.snapshot)
         bus.timer(config.physics_dt / config.real_time_factor, self.tick)
         self.log.info("world %s (seed %d), spawn %s", self.sim.world.name, config.seed, self.sim.world.spawn)

@@ -40,8 +40,8 @@ class LidarScan:
 class Lidar:
     """Beams × columns rays; columns sweep counter-clockwise from +x over one period.
 
-    Every ray is cast from the pose at the stamp (no motion distortion); per-point times still give
-    each column's place in the sweep so deskewing code has its input."""
+    ``sweep`` casts each column from the vehicle's pose at its firing time (motion distortion, as a
+    spinning LiDAR on a moving base measures); every point keeps its time after the sweep's start."""
 
     def __init__(self, settings: LidarSettings):
         self.settings = s = settings
@@ -50,7 +50,9 @@ class Lidar:
         az, el = np.meshgrid(azimuth, elevation, indexing="ij")  # column-major: one column's beams together
         dirs = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], axis=-1).reshape(-1, 3)
         self.dirs = dirs.astype(np.float32)
-        self.ray_time = np.repeat(np.arange(s.columns) / s.columns / s.rate_hz, len(elevation)).astype(np.float32)
+        self.beams = len(elevation)
+        self.column_time = (np.arange(s.columns) / s.columns / s.rate_hz).astype(np.float32)
+        self.ray_time = np.repeat(self.column_time, self.beams)
         self.mount = Pose.planar(0.0, 0.0, s.height)  # base_link -> lidar
         self._base_T_lidar = self.mount.matrix()
         self._zeros = np.zeros(len(self.dirs), np.float32)
@@ -58,6 +60,10 @@ class Lidar:
     @property
     def rays(self) -> int:
         return len(self.dirs)
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.settings.rate_hz
 
     def cast(self, world: World, world_T_base: np.ndarray):
         """Noise-free ranges and faces of every ray, with the lidar's world pose."""
@@ -67,11 +73,26 @@ class Lidar:
         return ranges, faces, world_T_lidar, dirs_world
 
     def scan(self, world: World, world_T_base: np.ndarray, rng: np.random.Generator | None) -> LidarScan:
+        """The whole sweep from one pose."""
+        world_T_lidar = world_T_base @ self._base_T_lidar
+        return self._returns(world, world_T_lidar[:3, 3].reshape(1, 3), rotate(self.dirs, world_T_lidar[:3, :3]), rng)
+
+    def sweep(self, world: World, track: np.ndarray, rng: np.random.Generator | None) -> LidarScan:
+        """Each column from its own pose: ``track`` (columns, 4) is x, y, z, yaw of the level base."""
+        yaw = np.repeat(track[:, 3], self.beams)
+        c, s = np.cos(yaw).astype(np.float32), np.sin(yaw).astype(np.float32)
+        d = self.dirs
+        dirs_world = np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]])
+        origins = np.repeat(track[:, :3] + self._base_T_lidar[:3, 3], self.beams, axis=0)
+        return self._returns(world, origins, dirs_world, rng)
+
+    def _returns(self, world: World, origins: np.ndarray, dirs_world: np.ndarray,
+                 rng: np.random.Generator | None) -> LidarScan:
         s = self.settings
-        ranges, faces, world_T_lidar, dirs_world = self.cast(world, world_T_base)
+        ranges, faces = world.cast(origins, dirs_world, s.max_range)
         noise = self._zeros if rng is None else rng.standard_normal(len(ranges), dtype=np.float32)
-        return LidarScan(*kernels.lidar_returns(ranges, faces, self.dirs, dirs_world, world_T_lidar[:3, 3], noise,
-                                                np.float32(s.noise_sigma), np.float32(s.min_range),
+        return LidarScan(*kernels.lidar_returns(ranges, faces, self.dirs, dirs_world, np.ascontiguousarray(origins),
+                                                noise, np.float32(s.noise_sigma), np.float32(s.min_range),
                                                 np.float32(s.max_range), world.face_class, self.ray_time))
 
 

@@ -15,18 +15,33 @@ from schemas import (
     LabelImage,
     Message,
     NavGoal,
+    Odometry,
     PointCloud,
     Pose,
     PoseStamped,
     RgbImage,
     SimClock,
+    Vector3,
 )
 from schemas.classes import CLASSES
-from schemas.keys import CAMERA_INFO, CLOCK, DEPTH, LABELS_GT, LIDAR, METRICS, NAV_STATUS, POSE_GT, RGB, Topic
+from schemas.keys import (
+    CAMERA_INFO,
+    CLOCK,
+    DEPTH,
+    LABELS_GT,
+    LIDAR,
+    METRICS,
+    NAV_STATUS,
+    POSE_GT,
+    RGB,
+    WHEEL_ODOM,
+    Topic,
+)
 from sim_bridge.config import SimConfig
 from sim_bridge.metrics import MetricsTracker, explorable_volume
 from sim_bridge.navigation import Navigator
 from sim_bridge.sensors import Camera, Lidar, base_matrix
+from sim_bridge.track import Track, WheelOdometer
 from sim_bridge.vehicle import Vehicle
 from sim_bridge.world import World
 
@@ -60,10 +75,16 @@ class Simulator:
     def __init__(self, config: SimConfig, world: World | None = None):
         self.config = c = config
         self.world = world if world is not None else load(config)
-        lidar_seed, camera_seed = np.random.SeedSequence(c.seed).spawn(2)
+        lidar_seed, camera_seed, wheel_seed = np.random.SeedSequence(c.seed).spawn(3)
         self.lidar_rng, self.camera_rng = np.random.default_rng(lidar_seed), np.random.default_rng(camera_seed)
         x, y, yaw = self.world.spawn
         self.vehicle = Vehicle(self.world, c.vehicle, x, y, yaw)
+        st = self.vehicle.state
+        self.track = Track()
+        self.track.add(0.0, st.x, st.y, st.z, st.yaw)
+        self.wheel = WheelOdometer(c.wheel_odometry, np.random.default_rng(wheel_seed), st.x, st.y, st.z, st.yaw)
+        self.wheel.step(st.x, st.y, st.z, st.yaw)
+        self.odom_T_world = np.eye(4)  # the odometry frame's error; identity until an estimate arrives
         self.lidar = Lidar(c.lidar)
         self.camera = Camera(c.camera)
         self.nav = Navigator(c.nav, c.vehicle, (x, y), 1.0 / c.nav_status_rate_hz)
@@ -85,10 +106,10 @@ class Simulator:
     def finished(self) -> bool:
         return self.config.max_sim_time > 0 and self.time >= self.config.max_sim_time - EPS
 
-    def header(self, frame: str) -> Header:
+    def header(self, frame: str, stamp: float | None = None) -> Header:
         n = self.seq.get(frame, 0)
         self.seq[frame] = n + 1
-        return Header(stamp=self.time, frame_id=frame, seq=n)
+        return Header(stamp=self.time if stamp is None else stamp, frame_id=frame, seq=n)
 
     def world_T_base(self) -> np.ndarray:
         st = self.vehicle.state
@@ -110,11 +131,26 @@ class Simulator:
             ["nav.window_m/cell_m"] if (config.nav.window_m, config.nav.cell_m) != (old.nav.window_m, old.nav.cell_m) else [])
 
     def on_goal(self, goal: NavGoal) -> Outgoing:
+        world = self._to_world(goal.position.array().reshape(1, 3))[0]
+        update = {"position": Vector3(x=world[0], y=world[1], z=world[2])}
+        if goal.yaw is not None:
+            update["yaw"] = goal.yaw - float(np.arctan2(self.odom_T_world[1, 0], self.odom_T_world[0, 0]))
+        goal = goal.model_copy(update=update)
         self.nav.set_goal(goal, self.time, self.vehicle.state)
         return self._drain_status()
 
     def on_hazards(self, msg: HazardPoints) -> None:
-        self.nav.add_hazards(msg.points)
+        self.nav.add_hazards(self._to_world(msg.points))
+
+    def on_odometry(self, msg: Odometry) -> None:
+        """The robot's own estimate: goals and hazards come in its frame, and the navigation stack
+        drives to where the estimate puts them, as a real one does."""
+        x, y, z, yaw = self.track.at(np.array([msg.stamp]))[0]
+        self.odom_T_world = msg.pose.matrix() @ np.linalg.inv(base_matrix(x, y, z, yaw))
+
+    def _to_world(self, points: np.ndarray) -> np.ndarray:
+        world_T_odom = np.linalg.inv(self.odom_T_world)
+        return np.asarray(points, float).reshape(-1, 3) @ world_T_odom[:3, :3].T + world_T_odom[:3, 3]
 
     def step(self) -> Outgoing:
         """Advance one physics step: drive, then publish pose, then any sensor due at this stamp."""
@@ -127,7 +163,10 @@ class Simulator:
         self.steps += 1
         self.time = self.steps * dt
         self.metrics.on_pose(self.time, (st.x, st.y, st.z), st.yaw, st.v, st.cls)
+        self.track.add(self.time, st.x, st.y, st.z, st.yaw)
         out: Outgoing = [(POSE_GT, PoseStamped(header=self.header("world"), pose=Pose.planar(st.x, st.y, st.z, st.yaw)))]
+        if self.config.wheel_odometry.enabled:
+            out.append((WHEEL_ODOM, self._wheel_odometry()))
         if self._lidar_due.due(self.time):
             out.append((LIDAR, self._scan()))
         if self.config.camera_enabled and self._camera_due.due(self.time):
@@ -145,11 +184,23 @@ class Simulator:
         out = [(NAV_STATUS, s) for s in self.nav.take()]
         return out
 
+    def _wheel_odometry(self) -> Odometry:
+        x, y, z, yaw = self.wheel.step(*self.track.samples[-1][1:])
+        return Odometry(header=self.header("wheel_odom"), pose=Pose.planar(x, y, z, yaw))
+
     def _scan(self) -> PointCloud:
-        scan = self.lidar.scan(self.world, self.world_T_base(), self.lidar_rng)
+        """Distorted: the sweep that ends now, each column from its own pose, stamped at its start with each
+        point's time after it. Otherwise the whole sweep from the pose now, stamped now."""
+        if self.config.lidar.motion_distortion:
+            start = self.time - self.lidar.period
+            scan = self.lidar.sweep(self.world, self.track.at(start + self.lidar.column_time), self.lidar_rng)
+            header, time = self.header("lidar", start), scan.time
+        else:
+            scan = self.lidar.scan(self.world, self.world_T_base(), self.lidar_rng)
+            header, time = self.header("lidar"), None
         self.metrics.add_returns(scan.world)
         self.nav.add_scan(scan.world, self.vehicle.state)
-        return PointCloud(header=self.header("lidar"), xyz=scan.points, time=scan.time, sensor_pose=self.lidar.mount)
+        return PointCloud(header=header, xyz=scan.points, time=time, sensor_pose=self.lidar.mount)
 
     def _frame(self) -> Outgoing:
         frame = self.camera.render(self.world, self.world_T_base(), self.camera_rng)

@@ -70,7 +70,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--router-config", type=Path,
                    help="Zenoh JSON5 file for the mission's router, e.g. a TLS listener for a GPU box "
                         "(deploy/zenoh/router-tls.json5); its listen endpoints join the loopback one")
-    p.add_argument("--profile", choices=["full", "fast"], default="full", help="fast: lighter sensors (benchmarks)")
+    p.add_argument("--odometry", choices=["ground_truth", "kiss_icp"], default="ground_truth",
+                   help="kiss_icp: the services work from LiDAR odometry; ground_truth: from the simulator's pose")
+    p.add_argument("--profile", choices=["full", "fast", "vlp16"], default="full",
+                   help="fast: lighter sensors (benchmarks); vlp16: a VLP-16's 1800 columns at 10 Hz")
     p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
     p.add_argument("--robot", type=preflight.key_chunk, default="robot")
     p.add_argument("--verbose", action="store_true", help="echo every service's log lines here")
@@ -124,7 +127,7 @@ def prepare(args: argparse.Namespace, endpoint: str) -> tuple[MissionConfig, lis
     """Everything checked, and the configs written, before any process starts; ValueError: what is wrong."""
     mission = MissionConfig(world=args.world, seed=args.seed, planner=args.planner, ablations=args.ablation,
                             budget_s=args.budget, real_time_factor=args.rtf, lockstep=args.lockstep, results_dir=args.results, robot=args.robot,
-                            profile=args.profile, segmentation=args.segmentation)
+                            profile=args.profile, segmentation=args.segmentation, odometry=args.odometry)
     preflight.check_world(mission.world)
     preflight.check_writable(mission.results_dir)
     specs = topology(mission, args, mission.results_dir, endpoint)

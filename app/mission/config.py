@@ -6,7 +6,7 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 Planner = Literal["sge", "sge_uniform", "frontier"]
-Profile = Literal["full", "fast"]
+Profile = Literal["full", "fast", "vlp16"]
 Ablation = Literal["no_taboo", "no_relocation", "no_ca", "no_cb", "no_cd", "trail_interest"]
 
 
@@ -26,6 +26,9 @@ class MissionConfig(BaseModel):
     lockstep: Literal["exact", "settle", "off"] = "exact"
     # model: the trained network segments the camera's RGB; oracle: the simulator's own labels
     segmentation: Literal["oracle", "model"] = "oracle"
+    # kiss_icp: every service works from LiDAR odometry (the odometry frame is the robot's start pose);
+    # ground_truth: from the simulator's pose
+    odometry: Literal["ground_truth", "kiss_icp"] = "ground_truth"
     results_dir: Path = Path("results/mission")
     robot: str = "robot"
     overrides: dict[str, dict] = Field(default_factory=dict)  # service -> config values

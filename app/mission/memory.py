@@ -3,23 +3,31 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from app.mission.config import MissionConfig
 from app.mission.monitor import MissionRecord, Monitor
 from app.mission.variants import run_values
 from app.services import SERVICES, mission_services
+from schemas import Message
+from schemas.keys import Topic
 from sge.bus import MemoryHub
 
 log = logging.getLogger("sge.mission")
 
 
-def run_in_memory(mission: MissionConfig, state_dir: Path | None = None) -> MissionRecord:
+def run_in_memory(mission: MissionConfig, state_dir: Path | None = None,
+                  listen: Iterable[tuple[Topic, Callable[[Message], None]]] = ()) -> MissionRecord:
     """``state_dir`` None: services keep no state on disk (nothing restarts in one process, and a
-    benchmark sweep should not spend its time on fsync)."""
+    benchmark sweep should not spend its time on fsync). ``listen``: more subscribers (evaluations)."""
     mission = mission.model_copy(update={"lockstep": "off"})  # one process, one order: in step already
     hub = MemoryHub(mission.robot)
     monitor = Monitor(hub.bus())  # first, so that it hears what the services announce as they start
+    if listen:
+        tap = hub.bus()
+        for topic, handler in listen:
+            tap.subscribe(topic, handler)
     nodes = []
     for name in mission_services(mission.planner):
         spec = SERVICES[name]

@@ -26,6 +26,7 @@ def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = 
         "seed": mission.seed,
         "planner": mission.label,
         "segmentation": mission.segmentation,
+        "odometry": mission.odometry,
         "explored_volume": m.explored_volume,
         "explorable_volume": m.explorable_volume,
         "coverage": m.coverage,

@@ -35,20 +35,29 @@ ABLATIONS: dict[str, dict[str, dict]] = {
 PROFILES: dict[str, dict[str, dict]] = {
     "full": {},
     "fast": {"sim_bridge": {"camera": {"width": 160, "height": 120}, "lidar": {"columns": 450}}},
+    "vlp16": {"sim_bridge": {"lidar": {"columns": 1800, "rate_hz": 10.0}}},  # a real VLP-16's 1800 columns at 10 Hz
 }
+
+
+# KISS-ICP deskews a sweep with one twist; the simulated base changes its twist every 0.1 s physics step,
+# so its sweeps are one step long (10 Hz, a VLP-16's default rate): BENCHMARKS.md, "Odometry".
+KISS_SENSORS = {"sim_bridge": {"lidar": {"rate_hz": 10.0, "motion_distortion": True}}}
 
 
 def service_overrides(mission: MissionConfig) -> dict[str, dict]:
     """Config values per service for this mission, on top of each service's defaults or YAML file."""
     out: dict[str, dict] = {
         "sim_bridge": {"world": mission.world, "seed": mission.seed, "real_time_factor": mission.real_time_factor,
-                       "max_sim_time": mission.budget_s},
+                       "max_sim_time": mission.budget_s, "odometry_frame": mission.odometry != "ground_truth"},
         "sampler": {"seed": mission.seed},
         "segmentation": {"mode": mission.segmentation},
+        "odometry": {"source": mission.odometry},
     }
     if mission.stepped:
         out = deep_merge(out, lockstep_values(mission))
     out = deep_merge(out, PROFILES[mission.profile])
+    if mission.odometry == "kiss_icp":
+        out = deep_merge(out, KISS_SENSORS)
     out = deep_merge(out, PLANNERS[mission.planner])
     for name in mission.ablations:
         out = deep_merge(out, ABLATIONS[name])

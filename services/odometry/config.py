@@ -1,11 +1,46 @@
 from typing import Literal
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from sge.settings import ServiceSettings, service_config
+
+
+class KissSettings(BaseModel):
+    """Passed to kiss_icp's KISSConfig (voxel_size None: max_range / 100, as kiss_icp chooses)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    max_range: float = Field(100.0, gt=0)  # m
+    min_range: float = Field(0.5, ge=0)  # m
+    voxel_size: float | None = Field(0.5, gt=0)  # m (rooms and corridors need less than kiss_icp's max_range / 100)
+    max_points_per_voxel: int = Field(20, gt=0)
+    deskew: bool = True  # undo the motion during a sweep with each point's time
+    max_threads: int = Field(1, ge=0)  # 0: every core
+
+
+class HealthSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    min_points: int = Field(100, ge=1)  # registration points (after voxelisation) below this: few_points
+    degenerate_ratio: float = Field(0.05, gt=0, lt=1)  # weakest / strongest horizontal constraint below this
+    max_speed: float = Field(4.0, gt=0)  # m/s; further between two scans than this allows (+ 0.5 m): jump
 
 
 class OdometryConfig(ServiceSettings):
     model_config = service_config("odometry")
 
-    source: Literal["ground_truth"] = "ground_truth"  # KISS-ICP comes later, selected here
-    max_pose_age_s: float = 0.25  # a scan whose nearest pose is older than this is dropped
+    # kiss_icp: LiDAR odometry (the robot's own estimate); ground_truth: the simulator's pose (benchmarks)
+    source: Literal["ground_truth", "kiss_icp"] = "ground_truth"
+    # the odometry frame is the robot's start pose in the site's frame (x, y, z, yaw in rad): where
+    # the mission's boundary is drawn; ODOM_RESET restarts the estimate from another pose
+    initial_pose: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    wheel_prior: bool = True  # the base's odometry as the motion prior (and deskew motion) when it arrives
+    wheel_max_age_s: float = Field(0.25, gt=0)  # a wheel pose further than this from a sweep's end is not used
+    # points lower than this above the ground under the sensor are left out of registration (kept in the
+    # published scan): point-to-point ICP on a spinning LiDAR's ground rings pulls the estimate back
+    # towards the last pose (BENCHMARKS.md, "Odometry"); None registers every point
+    ground_clearance_m: float | None = Field(0.25, ge=0)
+    kiss: KissSettings = KissSettings()
+    health: HealthSettings = HealthSettings()
+    max_pose_age_s: float = 0.25  # ground_truth: a sweep whose poses are further than this is dropped
     pose_buffer: int = 200

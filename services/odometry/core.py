@@ -1,8 +1,9 @@
-"""Register scans with the pose at their stamp (ground truth source)."""
+"""Ground-truth source: odometry from the simulator's pose, sweeps registered with the pose at each point's time."""
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from schemas import Header, Odometry, PointCloud, Pose, PoseStamped
 
@@ -22,15 +23,25 @@ def odometry_from_pose(msg: PoseStamped, previous: PoseStamped | None) -> Odomet
     )
 
 
-def register(scan: PointCloud, world_T_base: Pose) -> PointCloud:
-    """Scan in its sensor frame (``sensor_pose`` = base -> sensor) to the world frame."""
+def register(scan: PointCloud, stamps: np.ndarray, poses: list[Pose]) -> PointCloud:
+    """A sweep in its sensor frame (``sensor_pose`` = base -> sensor) to the world frame, each point with
+    the base pose at its own time (interpolated between ``poses`` at ``stamps``, which cover the sweep);
+    stamped at the sweep's end, with the sensor's pose then."""
     base_T_sensor = scan.sensor_pose.matrix() if scan.sensor_pose is not None else np.eye(4)
-    world_T_sensor = world_T_base.matrix() @ base_T_sensor
-    xyz = scan.xyz.astype(np.float64) @ world_T_sensor[:3, :3].T + world_T_sensor[:3, 3]
+    times = scan.stamp + (scan.time.astype(np.float64) if scan.time is not None else np.zeros(len(scan.xyz)))
+    end = float(times.max()) if len(times) else scan.stamp
+    if len(poses) == 1:  # a pose for the whole sweep
+        stamps, poses = np.array([stamps[0], stamps[0] + 1.0]), poses * 2
+    matrices = np.array([p.matrix() for p in poses])
+    at = np.clip(np.append(times, end), stamps[0], stamps[-1])
+    rotations = Slerp(stamps, Rotation.from_matrix(matrices[:, :3, :3]))(at)
+    positions = np.column_stack([np.interp(at, stamps, matrices[:, k, 3]) for k in range(3)])
+    in_base = scan.xyz.astype(np.float64) @ base_T_sensor[:3, :3].T + base_T_sensor[:3, 3]
+    world_T_base = np.eye(4)
+    world_T_base[:3, :3], world_T_base[:3, 3] = rotations[-1].as_matrix(), positions[-1]
     return PointCloud(
-        header=Header(stamp=scan.stamp, frame_id="world", seq=scan.header.seq),
-        xyz=xyz.astype(np.float32),
-        time=scan.time,
+        header=Header(stamp=end, frame_id="world", seq=scan.header.seq),
+        xyz=(rotations[:-1].apply(in_base) + positions[:-1] if len(in_base) else in_base).astype(np.float32),
         intensity=scan.intensity,
-        sensor_pose=Pose.from_matrix(world_T_sensor),
+        sensor_pose=Pose.from_matrix(world_T_base @ base_T_sensor),
     )

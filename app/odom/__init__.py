@@ -1,0 +1,1 @@
+"""LiDAR odometry tools: evaluation against ground truth."""

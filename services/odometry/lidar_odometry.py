@@ -1,0 +1,133 @@
+"""LiDAR odometry with the kiss_icp package: sweep checks, deskew, ground cut, motion prior, health.
+
+kiss_icp estimates the sensor's pose at the end of each sweep (its deskew moves every point there);
+here that pose is carried into the odometry frame (the robot's start pose) and to base_link."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from kiss_icp.config import KISSConfig
+from kiss_icp.kiss_icp import KissICP
+from kiss_icp.preprocess import Preprocessor
+from scipy.spatial import cKDTree
+
+from schemas import Pose
+from services.odometry.config import OdometryConfig
+
+NORMAL_NEIGHBOURS = 8
+JUMP_MARGIN_M = 0.5
+
+
+class ScanRejected(ValueError):
+    """A sweep registration cannot use; ``reason`` names the counter."""
+
+    def __init__(self, reason: str, detail: str):
+        super().__init__(detail)
+        self.reason = reason
+
+
+@dataclass
+class Estimate:
+    stamp: float  # the sweep's end: the time of the pose and of the deskewed points
+    odom_T_base: np.ndarray
+    odom_T_sensor: np.ndarray
+    points: np.ndarray  # (N, 3) float32, the deskewed sweep in the odometry frame
+    registered: int  # points registration used
+    flags: list[str] = field(default_factory=list)
+
+
+def kiss_config(config: OdometryConfig) -> KISSConfig:
+    k = config.kiss
+    out = KISSConfig()
+    out.data.max_range, out.data.min_range = k.max_range, k.min_range
+    out.data.deskew = False  # done here, on the whole sweep, before the ground is cut
+    out.mapping.voxel_size = k.voxel_size if k.voxel_size is not None else k.max_range / 100.0
+    out.mapping.max_points_per_voxel = k.max_points_per_voxel
+    out.registration.max_num_threads = k.max_threads
+    return out
+
+
+def valid_sweep(xyz: np.ndarray, times: np.ndarray | None, config: OdometryConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Finite points within range, with their times; raises ScanRejected for a sweep that cannot be used
+    (kiss_icp aborts the process on a sweep whose points all have one time)."""
+    if len(xyz) == 0:
+        raise ScanRejected("empty", "the sweep has no points")
+    if times is None or len(times) != len(xyz):
+        raise ScanRejected("no_point_times", "the sweep has no per-point times (deskewing needs them)")
+    r = np.linalg.norm(xyz.astype(np.float64), axis=1)  # float32 squares of absurd coordinates overflow
+    keep = np.isfinite(r) & np.isfinite(times) & (r > config.kiss.min_range) & (r < config.kiss.max_range)
+    if keep.sum() < config.health.min_points:
+        raise ScanRejected("too_few_points", f"{int(keep.sum())} finite points within range, "
+                                             f"registration needs {config.health.min_points}")
+    xyz, times = xyz[keep].astype(np.float64), times[keep].astype(np.float64)
+    if np.ptp(times) <= 0:
+        raise ScanRejected("constant_time", "every point of the sweep has the same time")
+    return xyz, times
+
+
+def weakest_horizontal(points: np.ndarray) -> float:
+    """Weakest over strongest horizontal constraint of a cloud's surfaces (their normals' spread in x, y):
+    near 0 in a straight corridor, where one direction along the floor is fixed by nothing."""
+    if len(points) <= NORMAL_NEIGHBOURS:
+        return 0.0
+    _, idx = cKDTree(points).query(points, NORMAL_NEIGHBOURS)
+    local = points[idx] - points[idx].mean(axis=1, keepdims=True)
+    _, vectors = np.linalg.eigh(np.einsum("nki,nkj->nij", local, local))
+    normals_xy = vectors[:, :2, 0]  # smallest eigenvalue's vector: the surface normal
+    values = np.linalg.eigvalsh(normals_xy.T @ normals_xy)
+    return float(values[0] / values[1]) if values[1] > 0 else 0.0
+
+
+class LidarOdometry:
+    def __init__(self, config: OdometryConfig):
+        self.config = config
+        k = config.kiss
+        self.deskewer = Preprocessor(k.max_range, k.min_range, k.deskew, k.max_threads)
+        self.reset(Pose.planar(*config.initial_pose).matrix())
+
+    def reset(self, odom_T_base: np.ndarray) -> None:
+        """Forget the map; the next sweep's end is at this pose."""
+        self.kiss = KissICP(kiss_config(self.config))
+        self.origin = odom_T_base  # base pose of the first sweep's end
+        self.last: Estimate | None = None
+
+    def register(self, stamp: float, xyz: np.ndarray, times: np.ndarray | None, base_T_sensor: np.ndarray,
+                 prior: np.ndarray | None = None) -> Estimate:
+        """One sweep (points in the sensor frame, times after ``stamp``); ``prior``: the base's motion
+        since the last sweep's end (wheel odometry), else kiss_icp's constant velocity."""
+        xyz, times = valid_sweep(xyz, times, self.config)
+        end = stamp + float(times.max())
+        if self.last is not None and end <= self.last.stamp:
+            raise ScanRejected("old_stamp", f"sweep ends at {end:.3f} s, not after the last one ({self.last.stamp:.3f} s)")
+        flags = []
+        if prior is not None and self.last is not None:
+            self.kiss.last_delta = np.linalg.inv(base_T_sensor) @ prior @ base_T_sensor
+            flags.append("wheel_prior")
+        deskewed = self.deskewer.preprocess(xyz, times, self.kiss.last_delta)
+        height = deskewed @ base_T_sensor[2, :3] + base_T_sensor[2, 3]  # above base_link, on the ground
+        clearance = self.config.ground_clearance_m
+        structure = deskewed if clearance is None else deskewed[height > clearance]
+        source = self.kiss.voxelize(structure)[0] if len(structure) else structure
+        if len(source) >= self.config.health.min_points:
+            self.kiss.register_frame(structure, np.zeros(len(structure)))
+        else:
+            flags.append("few_points")
+            self._dead_reckon()
+        odom_T_sensor = self.origin @ base_T_sensor @ self.kiss.last_pose
+        odom_T_base = odom_T_sensor @ np.linalg.inv(base_T_sensor)
+        if len(source) and weakest_horizontal(source @ odom_T_sensor[:3, :3].T) < self.config.health.degenerate_ratio:
+            flags.append("degenerate")
+        if self.last is not None:
+            moved = np.linalg.norm(odom_T_base[:3, 3] - self.last.odom_T_base[:3, 3])
+            if moved > self.config.health.max_speed * (end - self.last.stamp) + JUMP_MARGIN_M:
+                flags.append("jump")
+        points = (deskewed @ odom_T_sensor[:3, :3].T + odom_T_sensor[:3, 3]).astype(np.float32)
+        self.last = Estimate(end, odom_T_base, odom_T_sensor, points, len(source), flags)
+        return self.last
+
+    def _dead_reckon(self) -> None:
+        """Too little to register: move by the prior (or the last motion), leave the map as it is."""
+        self.kiss.last_pose = self.kiss.last_pose @ self.kiss.last_delta
+
