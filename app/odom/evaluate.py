@@ -21,7 +21,8 @@ from app.odom.trajectory import errors, plot
 from schemas import Message, PoseStamped
 from schemas.keys import LIDAR, ODOM, POSE_GT, WHEEL_ODOM, Topic
 from services.odometry.config import OdometryConfig
-from services.odometry.lidar_odometry import LidarOdometry, ScanRejected
+from services.odometry.core import BadSweep
+from services.odometry.lidar_odometry import LidarOdometry
 from services.odometry.node import OdometryNode
 from sge.bus import MemoryHub
 from sge.pose_buffer import PoseBuffer, StalePose
@@ -149,7 +150,7 @@ def evaluate_scans(args: argparse.Namespace, config: OdometryConfig) -> tuple[np
             start = time.perf_counter()
             estimate = odometry.register(i * KITTI_PERIOD_S, xyz, azimuth_times(xyz), sensor)
             ms.append((time.perf_counter() - start) * 1e3)
-        except ScanRejected as e:
+        except BadSweep as e:
             print(f"{f.name}: dropped ({e.reason}): {e}")
             continue
         poses.append(estimate.odom_T_base @ sensor)

@@ -40,6 +40,7 @@ class OdometryConfig(ServiceSettings):
     # published scan): point-to-point ICP on a spinning LiDAR's ground rings pulls the estimate back
     # towards the last pose (BENCHMARKS.md, "Odometry"); None registers every point
     ground_clearance_m: float | None = Field(0.25, ge=0)
+    max_sweep_s: float = Field(1.0, gt=0)  # a point time further than this from its sweep's stamp: a bad sweep
     kiss: KissSettings = KissSettings()
     health: HealthSettings = HealthSettings()
     max_pose_age_s: float = 0.25  # ground_truth: a sweep whose poses are further than this is dropped

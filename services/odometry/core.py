@@ -23,6 +23,32 @@ def odometry_from_pose(msg: PoseStamped, previous: PoseStamped | None) -> Odomet
     )
 
 
+class BadSweep(ValueError):
+    """A sweep no source can use; ``reason`` names the counter."""
+
+    def __init__(self, reason: str, detail: str):
+        super().__init__(detail)
+        self.reason = reason
+
+
+def check_times(times: np.ndarray | None, points: int, max_sweep_s: float) -> None:
+    """Per-point times, if any: one per point, finite, within one sweep's length of the stamp."""
+    if times is None:
+        return
+    if len(times) != points:
+        raise BadSweep("bad_point_times", f"{len(times)} point times for {points} points")
+    if points and not (np.isfinite(times).all() and np.abs(times).max() <= max_sweep_s):
+        raise BadSweep("bad_point_times", f"point times not finite or beyond {max_sweep_s} s of the stamp")
+
+
+def span(scan: PointCloud, max_sweep_s: float) -> tuple[float, float]:
+    """The first and last point's time (the stamp for a sweep without times); BadSweep for bad times."""
+    check_times(scan.time, len(scan.xyz), max_sweep_s)
+    if scan.time is None or len(scan.time) == 0:
+        return scan.stamp, scan.stamp
+    return scan.stamp + float(scan.time.min()), scan.stamp + float(scan.time.max())
+
+
 def register(scan: PointCloud, stamps: np.ndarray, poses: list[Pose]) -> PointCloud:
     """A sweep in its sensor frame (``sensor_pose`` = base -> sensor) to the world frame, each point with
     the base pose at its own time (interpolated between ``poses`` at ``stamps``, which cover the sweep);

@@ -15,17 +15,10 @@ from scipy.spatial import cKDTree
 
 from schemas import Pose
 from services.odometry.config import OdometryConfig
+from services.odometry.core import BadSweep, check_times
 
 NORMAL_NEIGHBOURS = 8
 JUMP_MARGIN_M = 0.5
-
-
-class ScanRejected(ValueError):
-    """A sweep registration cannot use; ``reason`` names the counter."""
-
-    def __init__(self, reason: str, detail: str):
-        super().__init__(detail)
-        self.reason = reason
 
 
 @dataclass
@@ -50,20 +43,22 @@ def kiss_config(config: OdometryConfig) -> KISSConfig:
 
 
 def valid_sweep(xyz: np.ndarray, times: np.ndarray | None, config: OdometryConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Finite points within range, with their times; raises ScanRejected for a sweep that cannot be used
-    (kiss_icp aborts the process on a sweep whose points all have one time)."""
+    """Finite points within range, with their times; raises BadSweep for a sweep that cannot be used
+    (kiss_icp aborts the process on a sweep whose points all have one time; one absurd time would put
+    the sweep's end, and so every later sweep, out of order)."""
     if len(xyz) == 0:
-        raise ScanRejected("empty", "the sweep has no points")
-    if times is None or len(times) != len(xyz):
-        raise ScanRejected("no_point_times", "the sweep has no per-point times (deskewing needs them)")
+        raise BadSweep("empty", "the sweep has no points")
+    if times is None:
+        raise BadSweep("no_point_times", "the sweep has no per-point times (deskewing needs them)")
+    check_times(times, len(xyz), config.max_sweep_s)
     r = np.linalg.norm(xyz.astype(np.float64), axis=1)  # float32 squares of absurd coordinates overflow
-    keep = np.isfinite(r) & np.isfinite(times) & (r > config.kiss.min_range) & (r < config.kiss.max_range)
+    keep = np.isfinite(r) & (r > config.kiss.min_range) & (r < config.kiss.max_range)
     if keep.sum() < config.health.min_points:
-        raise ScanRejected("too_few_points", f"{int(keep.sum())} finite points within range, "
+        raise BadSweep("too_few_points", f"{int(keep.sum())} finite points within range, "
                                              f"registration needs {config.health.min_points}")
     xyz, times = xyz[keep].astype(np.float64), times[keep].astype(np.float64)
     if np.ptp(times) <= 0:
-        raise ScanRejected("constant_time", "every point of the sweep has the same time")
+        raise BadSweep("constant_time", "every point of the sweep has the same time")
     return xyz, times
 
 
@@ -100,7 +95,7 @@ class LidarOdometry:
         xyz, times = valid_sweep(xyz, times, self.config)
         end = stamp + float(times.max())
         if self.last is not None and end <= self.last.stamp:
-            raise ScanRejected("old_stamp", f"sweep ends at {end:.3f} s, not after the last one ({self.last.stamp:.3f} s)")
+            raise BadSweep("old_stamp", f"sweep ends at {end:.3f} s, not after the last one ({self.last.stamp:.3f} s)")
         flags = []
         if prior is not None and self.last is not None:
             self.kiss.last_delta = np.linalg.inv(base_T_sensor) @ prior @ base_T_sensor

@@ -3,8 +3,8 @@ import numpy as np
 from schemas import Header, Odometry, PointCloud, Pose, PoseStamped
 from schemas.keys import LIDAR, ODOM, ODOM_RESET, POSE_GT, REGISTERED_SCAN, WHEEL_ODOM
 from services.odometry.config import OdometryConfig
-from services.odometry.core import odometry_from_pose, register
-from services.odometry.lidar_odometry import Estimate, LidarOdometry, ScanRejected
+from services.odometry.core import BadSweep, odometry_from_pose, register, span
+from services.odometry.lidar_odometry import Estimate, LidarOdometry
 from sge.bus import Bus
 from sge.node import Node
 from sge.pose_buffer import PoseBuffer, StalePose
@@ -52,7 +52,7 @@ class OdometryNode(Node):
         try:
             with self.timings.stage("register"):
                 estimate = self.lidar.register(scan.stamp, scan.xyz, scan.time, base_T_sensor, self._prior(scan))
-        except ScanRejected as e:
+        except BadSweep as e:
             self.count(f"dropped.{e.reason}", "dropped sweep at %.3f: %s", scan.stamp, e)
             return
         for flag in estimate.flags:
@@ -84,9 +84,11 @@ class OdometryNode(Node):
                                                      sensor_pose=Pose.from_matrix(estimate.odom_T_sensor)))
 
     def _register_ground_truth(self, scan: PointCloud) -> None:
-        end = scan.stamp + (float(scan.time.max()) if scan.time is not None and len(scan.time) else 0.0)
         try:
-            stamps, poses = self.poses.covering(scan.stamp, end, self.config.max_pose_age_s)
+            stamps, poses = self.poses.covering(*span(scan, self.config.max_sweep_s), self.config.max_pose_age_s)
+        except BadSweep as e:
+            self.count(f"dropped.{e.reason}", "dropped scan at %.3f: %s", scan.stamp, e)
+            return
         except StalePose as e:
             self.count("dropped.stale_pose", "dropped scan at %.3f: %s", scan.stamp, e)
             return

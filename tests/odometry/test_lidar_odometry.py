@@ -12,8 +12,8 @@ from app.services import SERVICES, mission_services
 from schemas import Header, NavGoal, PointCloud, Pose, PoseStamped, Vector3
 from schemas.keys import LABELS_GT, LIDAR, ODOM, ODOM_RESET, POSE_GT, WHEEL_ODOM
 from services.odometry.config import OdometryConfig
-from services.odometry.core import register
-from services.odometry.lidar_odometry import LidarOdometry, ScanRejected, weakest_horizontal
+from services.odometry.core import BadSweep, register
+from services.odometry.lidar_odometry import LidarOdometry, weakest_horizontal
 from services.odometry.node import OdometryNode
 from sge.bus import MemoryHub
 from sim_bridge.config import SimConfig
@@ -97,6 +97,9 @@ def sweep(stamp=1.0, n=500, xyz=None, time=None) -> PointCloud:
     (sweep(time=np.full(500, 0.05, np.float32)), "constant_time"),  # kiss_icp 1.3.0 aborts on it
     (sweep(n=20), "too_few_points"),
     (PointCloud(header=Header(stamp=1.0), xyz=np.ones((500, 3), np.float32)), "no_point_times"),
+    (sweep(time=np.linspace(0, 0.1, 499, dtype=np.float32)), "bad_point_times"),  # not one per point
+    (sweep(time=np.full(500, np.nan, np.float32)), "bad_point_times"),
+    (sweep(time=np.linspace(0, 1e9, 500, dtype=np.float32)), "bad_point_times"),  # would end every later sweep
 ])
 def test_a_bad_sweep_is_dropped_counted_and_leaves_the_estimate(bad, reason, indoor):
     hub = MemoryHub()
@@ -116,12 +119,25 @@ def test_a_bad_sweep_is_dropped_counted_and_leaves_the_estimate(bad, reason, ind
     assert len(out) == 2  # still running
 
 
+@pytest.mark.parametrize("times", [np.linspace(0, 0.1, 499), np.full(500, np.nan), np.linspace(-5.0, -4.9, 500)])
+def test_ground_truth_source_drops_a_sweep_with_bad_times(times):
+    hub = MemoryHub()
+    node = OdometryNode(hub.bus(), OdometryConfig())
+    feed = hub.bus()
+    for t in (0.9, 1.0, 1.1, 1.2):
+        feed.publish(POSE_GT, PoseStamped(header=Header(stamp=t), pose=Pose.planar(t, 0.0)))
+    feed.publish(LIDAR, sweep(time=times.astype(np.float32)))
+    hub.drain()
+    dropped = {k: v for k, v in node.counters.items() if k.startswith("dropped.")}
+    assert dropped in ({"dropped.bad_point_times": 1}, {"dropped.stale_pose": 1}), dropped
+
+
 def test_old_and_repeated_sweeps_are_dropped(indoor):
     odometry = LidarOdometry(KISS)
     first, second = indoor[0][5][0], indoor[0][6][0]
     odometry.register(second.stamp, second.xyz, second.time, MOUNT)
     for scan in (second, first):
-        with pytest.raises(ScanRejected) as e:
+        with pytest.raises(BadSweep) as e:
             odometry.register(scan.stamp, scan.xyz, scan.time, MOUNT)
         assert e.value.reason == "old_stamp"
 
