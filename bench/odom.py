@@ -88,6 +88,7 @@ def main(argv: list[str]) -> int:
         table.add_column(column, justify="right")
     for world in args.worlds.split(","):
         r = compare(*record(world, args.seconds, args.profile, args.out))
+        print(world, {k: round(v, 3) for k, v in r.items()}, flush=True)  # a row as soon as it is measured
         table.add_row(world, str(r["sweeps"]), f"{r['points']:.0f}", f"{r['ref_ms']:.2f}", f"{r['node_ms']:.2f}",
                       f"{r['node_ms'] / r['ref_ms']:.2f}", f"{r['ref_ate']:.2f} %", f"{r['node_ate']:.2f} %")
     Console(width=160).print(table)

@@ -40,6 +40,9 @@ class OdometryConfig(ServiceSettings):
     # published scan): point-to-point ICP on a spinning LiDAR's ground rings pulls the estimate back
     # towards the last pose (BENCHMARKS.md, "Odometry"); None registers every point
     ground_clearance_m: float | None = Field(0.25, ge=0)
+    # keep every n-th ground point as well (height, roll and pitch): less height drift in hilly
+    # forest, more horizontal error on flat ground (BENCHMARKS.md, "Odometry"); None keeps none
+    ground_stride: int | None = Field(None, ge=1)
     max_sweep_s: float = Field(1.0, gt=0)  # a point time further than this from its sweep's stamp: a bad sweep
     kiss: KissSettings = KissSettings()
     health: HealthSettings = HealthSettings()

@@ -103,7 +103,13 @@ class LidarOdometry:
         deskewed = self.deskewer.preprocess(xyz, times, self.kiss.last_delta)
         height = deskewed @ base_T_sensor[2, :3] + base_T_sensor[2, 3]  # above base_link, on the ground
         clearance = self.config.ground_clearance_m
-        structure = deskewed if clearance is None else deskewed[height > clearance]
+        if clearance is None:
+            structure = deskewed
+        else:
+            keep = height > clearance
+            if self.config.ground_stride:  # and every n-th ground point: the ground fixes height, roll, pitch
+                keep[:: self.config.ground_stride] = True
+            structure = deskewed[keep]
         source = self.kiss.voxelize(structure)[0] if len(structure) else structure
         if len(source) >= self.config.health.min_points:
             self.kiss.register_frame(structure, np.zeros(len(structure)))
