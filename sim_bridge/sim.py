@@ -149,6 +149,8 @@ class Simulator:
         self.odom_T_world = msg.pose.matrix() @ np.linalg.inv(base_matrix(x, y, z, yaw))
 
     def _to_world(self, points: np.ndarray) -> np.ndarray:
+        if not self.config.odometry_frame:
+            return np.asarray(points, float).reshape(-1, 3)
         world_T_odom = np.linalg.inv(self.odom_T_world)
         return np.asarray(points, float).reshape(-1, 3) @ world_T_odom[:3, :3].T + world_T_odom[:3, 3]
 
