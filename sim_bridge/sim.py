@@ -83,7 +83,6 @@ class Simulator:
         self.track = Track()
         self.track.add(0.0, st.x, st.y, st.z, st.yaw)
         self.wheel = WheelOdometer(c.wheel_odometry, np.random.default_rng(wheel_seed), st.x, st.y, st.z, st.yaw)
-        self.wheel.step(st.x, st.y, st.z, st.yaw)
         self.odom_T_world = np.eye(4)  # the odometry frame's error; identity until an estimate arrives
         self.lidar = Lidar(c.lidar)
         self.camera = Camera(c.camera)

@@ -33,18 +33,17 @@ class WheelOdometer:
                  yaw: float):
         self.settings, self.rng = settings, rng
         self.pose = np.array([x, y, z, yaw], float)
-        self._last: np.ndarray | None = None
+        self._last = self.pose.copy()  # the true pose of the last step
 
     def step(self, x: float, y: float, z: float, yaw: float) -> np.ndarray:
         true = np.array([x, y, z, yaw], float)
-        if self._last is not None:
-            s = self.settings
-            d = true[:3] - self._last[:3]
-            heading = np.arctan2(d[1], d[0]) - self._last[3]
-            forward = np.hypot(d[0], d[1]) * (1 + s.scale_error + s.slip_sigma * self.rng.standard_normal())
-            turn = np.angle(np.exp(1j * (true[3] - self._last[3])))
-            turn = turn * (1 + s.yaw_scale_error) + np.deg2rad(s.yaw_sigma_deg) * self.rng.standard_normal()
-            direction = self.pose[3] + heading
-            self.pose += (forward * np.cos(direction), forward * np.sin(direction), 0.0, turn)  # planar, as wheels are
+        s = self.settings
+        d = true[:3] - self._last[:3]
+        heading = np.arctan2(d[1], d[0]) - self._last[3]
+        forward = np.hypot(d[0], d[1]) * (1 + s.scale_error + s.slip_sigma * self.rng.standard_normal())
+        turn = np.angle(np.exp(1j * (true[3] - self._last[3])))
+        turn = turn * (1 + s.yaw_scale_error) + np.deg2rad(s.yaw_sigma_deg) * self.rng.standard_normal()
+        direction = self.pose[3] + heading
+        self.pose += (forward * np.cos(direction), forward * np.sin(direction), 0.0, turn)  # planar, as wheels are
         self._last = true
         return self.pose.copy()

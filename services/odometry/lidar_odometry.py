@@ -27,7 +27,6 @@ class Estimate:
     odom_T_base: np.ndarray
     odom_T_sensor: np.ndarray
     points: np.ndarray  # (N, 3) float32, the deskewed sweep in the odometry frame
-    registered: int  # points registration used
     flags: list[str] = field(default_factory=list)
 
 
@@ -125,7 +124,7 @@ class LidarOdometry:
             if moved > self.config.health.max_speed * (end - self.last.stamp) + JUMP_MARGIN_M:
                 flags.append("jump")
         points = (deskewed @ odom_T_sensor[:3, :3].T + odom_T_sensor[:3, 3]).astype(np.float32)
-        self.last = Estimate(end, odom_T_base, odom_T_sensor, points, len(source), flags)
+        self.last = Estimate(end, odom_T_base, odom_T_sensor, points, flags)
         return self.last
 
     def _dead_reckon(self) -> None:
