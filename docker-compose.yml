@@ -5,7 +5,9 @@
 # the project name is the folder's, or COMPOSE_PROJECT_NAME. Build the image first: `make image`.
 #   docker compose up                        core services + router
 #   docker compose --profile sim up          + the simulator
-#   docker compose --profile viz up          + the progress monitor (the viz profile's place holder)
+#   docker compose --profile viz up          + the Foxglove live view (ws://127.0.0.1:8765) and the progress monitor
+#   docker compose --profile record up       + the recorder (MCAP files on the results volume, recordings/)
+#   docker compose --profile ros2 up --scale sim_bridge=0 --scale odometry=0   a ROS 2 robot over rmw_zenoh
 #   docker compose --profile gpu up --scale segmentation=0   segmentation on the GPU instead
 
 x-sge: &sge
@@ -173,6 +175,48 @@ services:
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "monitor", "--config", "/etc/sge/monitor.yaml"]
+
+  viz:
+    <<: [*sge, *behind-router]
+    profiles: [viz]
+    command: ["python", "-m", "services.recorder.viz", "--config", "/etc/sge/viz.yaml"]
+    labels: { sge.service: viz }
+    ports: ["127.0.0.1:8765:8765"]  # Foxglove app: open connection, ws://localhost:8765
+    environment:
+      SGE_VIZ_ZENOH__MODE: client
+      SGE_VIZ_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_VIZ_ZENOH__LISTEN: "[]"
+      SGE_VIZ_LIVE_HOST: 0.0.0.0  # inside the container; the port is published on the host's loopback only
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "viz", "--config", "/etc/sge/viz.yaml"]
+
+  recorder:
+    <<: [*sge, *behind-router]
+    profiles: [record]
+    command: ["python", "-m", "services.recorder", "--config", "/etc/sge/recorder.yaml"]
+    labels: { sge.service: recorder }
+    environment:
+      SGE_RECORDER_ZENOH__MODE: client
+      SGE_RECORDER_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_RECORDER_ZENOH__LISTEN: "[]"
+      SGE_RECORDER_OUTPUT: /var/lib/sge/results/recordings/  # a folder: one file per start, named by its UTC time
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "recorder", "--config", "/etc/sge/recorder.yaml"]
+
+  ros2_bridge:
+    <<: [*sge, *behind-router]
+    profiles: [ros2]
+    command: ["python", "-m", "sim_bridge.ros2", "--config", "/etc/sge/ros2_bridge.yaml"]
+    labels: { sge.service: ros2_bridge }
+    environment:
+      SGE_ROS2_BRIDGE_ZENOH__MODE: client
+      SGE_ROS2_BRIDGE_ZENOH__CONNECT: '["tcp/router:7447"]'
+      SGE_ROS2_BRIDGE_ZENOH__LISTEN: "[]"
+    healthcheck:
+      <<: *health
+      test: ["CMD", "python", "-m", "sge.health", "ros2_bridge", "--config", "/etc/sge/ros2_bridge.yaml"]
 
 volumes:
   state:

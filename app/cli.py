@@ -13,8 +13,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "seg": ("app.seg.cli", "learned segmentation: dataset, train, eval"),
     "sampler": ("services.sampler.cli", "sampler tools: explain a saved frame"),
     "odom": ("app.odom.cli", "LiDAR odometry: evaluate KISS-ICP against ground truth"),
+    "record": ("app.bridges.record:record", "record a mission into MCAP: sge record OUT.mcap [--keys K]"),
+    "replay": ("app.bridges.replay", "republish an MCAP recording or a ROS bag: sge replay FILE [--rate R]"),
+    "viz": ("app.bridges.record:viz", "serve a mission live to the Foxglove app over WebSocket"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
-    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults"),
+    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults, odom, replay"),
 }
 
 
@@ -32,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     if argv[0] not in COMMANDS:
         print(f"sge: unknown command {argv[0]!r}\n\n{usage()}", file=sys.stderr)
         return 2
-    name = COMMANDS[argv[0]][0]
+    name, _, function = COMMANDS[argv[0]][0].partition(":")
     try:
         module = importlib.import_module(name)
     except ModuleNotFoundError as e:
@@ -40,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"sge {argv[0]}: not available yet ({name} does not exist in this checkout)", file=sys.stderr)
         return 2
-    return int(module.main(argv[1:]) or 0)
+    return int(getattr(module, function or "main")(argv[1:]) or 0)
 
 
 if __name__ == "__main__":

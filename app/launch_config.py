@@ -103,7 +103,7 @@ def state_env(service: ServiceSpec, state_root: str | Path) -> dict[str, str]:
 
 def container_env(service: ServiceSpec) -> dict[str, str]:
     """A compose service's environment: a client of the router, keeping its state on the state volume."""
-    return client_env(service) | state_env(service, CONTAINER_STATE_DIR)
+    return client_env(service) | state_env(service, CONTAINER_STATE_DIR) | dict(service.in_container)
 
 
 def port_of(endpoint: str) -> int:

@@ -41,6 +41,7 @@ class ServiceSpec:
     drives_clock: bool = False  # the simulator: lock-stepped, it waits for the mission's other services
     stepped: Mapping = field(default_factory=_frozen)  # its values when the simulator steps the mission
     virtual_time: Mapping = field(default_factory=_frozen)  # and on the in-memory bus, over those
+    in_container: Mapping = field(default_factory=_frozen)  # its environment in a container, beyond the bus's
 
     @property
     def config_class(self) -> type[ServiceSettings]:
@@ -84,7 +85,16 @@ SERVICES: dict[str, ServiceSpec] = {
 # Processes that are not mission services.
 ROUTER = ServiceSpec("router", "sge.router")
 MONITOR = ServiceSpec("monitor", "sge.monitor", "sge.monitor:MonitorConfig", "sge.monitor:MonitorNode", profile="viz")
-EXTRAS: dict[str, ServiceSpec] = {ROUTER.name: ROUTER, MONITOR.name: MONITOR}
+# In a container the recorder writes a file per start on the results volume, and the live view listens
+# on the container's interfaces (compose publishes its port on the host's loopback only).
+RECORDER = _service("recorder", "services.recorder", "RecorderConfig", "RecorderNode", profile="record",
+                    in_container=_frozen({"SGE_RECORDER_OUTPUT": "/var/lib/sge/results/recordings/"}))
+VIZ = ServiceSpec("viz", "services.recorder.viz", "services.recorder.config:VizConfig",
+                  "services.recorder.node:VizNode", profile="viz",  # the recorder's live view alone
+                  in_container=_frozen({"SGE_VIZ_LIVE_HOST": "0.0.0.0"}))
+# A ROS 2 robot's sensors in and goals out over rmw_zenoh, in place of the simulator (docs/ros2.md).
+ROS2_BRIDGE = _service("ros2_bridge", "sim_bridge.ros2", "Ros2Config", "Ros2BridgeNode", profile="ros2")
+EXTRAS: dict[str, ServiceSpec] = {s.name: s for s in (ROUTER, MONITOR, RECORDER, VIZ, ROS2_BRIDGE)}
 
 
 def spec(name: str) -> ServiceSpec:

@@ -16,6 +16,8 @@ BENCHMARKS = {
     "seg": "bench.seg",
     "faults": "bench.faults",
     "odom": "bench.odom",
+    "replay": "bench.replay",
+    "record": "bench.record",
 }
 
 

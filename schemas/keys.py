@@ -76,3 +76,18 @@ HEALTH = "sge/{robot}/health/{service}"  # liveliness tokens
 
 TOPICS: tuple[Topic, ...] = tuple(v for v in dict(globals()).values() if isinstance(v, Topic))
 MODELS: dict[str, type[Message]] = {t.model.SCHEMA: t.model for t in TOPICS}
+_BY_PATH: dict[str, Topic] = {t.path: t for t in TOPICS}
+
+
+def parse_key(key: str) -> tuple[str, Topic, str | None] | None:
+    """``sge/<robot>/<path>[/<service>]`` -> (robot, topic, service); None for a key that is no topic's."""
+    parts = key.split("/")
+    if len(parts) < 3 or parts[0] != "sge":
+        return None
+    path = "/".join(parts[2:])
+    if (topic := _BY_PATH.get(path)) is not None and not topic.per_service:
+        return parts[1], topic, None
+    head, _, service = path.rpartition("/")
+    if (topic := _BY_PATH.get(head)) is not None and topic.per_service and service:
+        return parts[1], topic, service
+    return None

@@ -92,10 +92,12 @@ def main(
     config_cls: type[ServiceSettings],
     node_cls: Callable[[Bus, ServiceSettings], Node],
     argv: list[str] | None = None,
+    overrides: dict | None = None,
 ) -> int:
+    """Run a service until stopped; ``overrides``: values over its YAML and environment (a CLI's options)."""
     args = parse_args(service, argv)
     try:
-        config = config_cls.load(args.config)
+        config = config_cls.load(args.config, **(overrides or {}))
     except (OSError, ValueError) as e:
         print(f"sge-{service}: invalid configuration: {e}", file=sys.stderr)
         return 2

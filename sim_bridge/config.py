@@ -88,6 +88,8 @@ class LockstepSettings(_Section):
     all of them are alive, and after every step waits until each has handled what the step caused."""
 
     services: list[str] = Field(default_factory=list)  # empty: free-running, as on a real robot
+    # alive before the clock starts (so they miss nothing), never stepped with: a recorder, a live view
+    observers: list[str] = Field(default_factory=list)
     # exact: the simulator hands every message to every service in the in-memory bus's order (the
     # same mission as in memory; services and simulator need ``sequenced: true``). settle: services
     # handle messages as they come, and each step waits until all has been taken in (fewer queries a

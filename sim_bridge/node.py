@@ -64,9 +64,10 @@ class SimNode(Node):
             self.log.info("max_sim_time %.1f s reached; results in %s", self.sim.time, self.config.results_dir)
 
     def _ready(self) -> bool:
-        """Free-running, or every lock-stepped service is alive (the clock has not started before)."""
+        """Every lock-stepped service and observer is alive (the clock has not started before)."""
         if not self.started:
-            missing = set(self.config.lockstep.services) - self.bus.alive(timeout=0.5)
+            lockstep = self.config.lockstep
+            missing = (set(lockstep.services) | set(lockstep.observers)) - self.bus.alive(timeout=0.5)
             if missing:
                 self.count("lockstep.waiting_to_start", "clock waits for %s to be alive", ", ".join(sorted(missing)),
                            level=logging.INFO)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from schemas.classes import CLASS_ID, CLASSES
-from sim_bridge.palette import PALETTE, palette_array
+from schemas.classes import CLASS_ID, CLASSES, PALETTE
+from sim_bridge.palette import palette_array
 from sim_bridge.world import World
 from sim_bridge.worlds import WORLDS
 from sim_bridge.worlds.topdown import Raster, top_down

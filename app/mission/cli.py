@@ -22,11 +22,13 @@ from app.mission.live import ProgressView
 from app.mission.monitor import Monitor
 from app.mission.report import write_results
 from app.mission.variants import ABLATIONS, run_values
-from app.services import SERVICES, mission_services
+from app.services import EXTRAS, SERVICES, mission_services
 from sge.bus.session import ZenohBus
 from sge.runtime import StopRequest
 from sge.settings import ZenohSettings, deep_merge, read_yaml
 
+RECORDING = "recording.mcap"
+VIZ_VALUES = {"sampler": {"debug": True}}  # the live view shows the sampler's panels: labels, utility, samples
 STALL_S = 180.0  # wall seconds without sim-time progress before a lock-stepped mission is given up
 
 
@@ -74,6 +76,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="kiss_icp: the services work from LiDAR odometry; ground_truth: from the simulator's pose")
     p.add_argument("--profile", choices=["full", "fast", "vlp16"], default="full",
                    help="fast: lighter sensors (benchmarks); vlp16: a VLP-16's 1800 columns at 10 Hz")
+    p.add_argument("--record", action="store_true",
+                   help="record every message into recording.mcap in the results folder (sge replay, Foxglove)")
+    p.add_argument("--viz", type=int, nargs="?", const=8765, metavar="PORT",
+                   help="serve the mission live to the Foxglove app on ws://127.0.0.1:PORT (default 8765)")
     p.add_argument("--results", type=Path, default=Path("results/mission"), help="results folder")
     p.add_argument("--robot", type=preflight.key_chunk, default="robot")
     p.add_argument("--verbose", action="store_true", help="echo every service's log lines here")
@@ -86,14 +92,29 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def write_configs(mission: MissionConfig, out: Path, endpoint: str) -> None:
-    """One YAML per service: the deploy/config file, this mission's values, and this run's bus and folders.
-    Every one is validated before any is written (``ConfigError``: the file and line, or the key)."""
-    configs = {}
-    for name in mission_services(mission.planner):
-        spec = SERVICES[name]
+def observers(mission: MissionConfig, args: argparse.Namespace) -> dict[str, dict]:
+    """The processes that only watch the mission (recorder, live view) and their values; the simulator's
+    clock waits for them, so they miss nothing."""
+    out = {}
+    if args.record:
+        out["recorder"] = {"output": str(mission.results_dir / RECORDING)}
+    if args.viz is not None:
+        out["viz"] = {"live_port": args.viz}
+    return out
+
+
+def write_configs(mission: MissionConfig, out: Path, endpoint: str, watchers: dict[str, dict] | None = None) -> None:
+    """One YAML per service (and per watcher: the recorder, the live view, with their values): the
+    deploy/config file, this mission's values, and this run's bus and folders. Every one is validated
+    before any is written (``ConfigError``: the file and line, or the key)."""
+    configs, watchers = {}, watchers or {}
+    for name in [*mission_services(mission.planner), *watchers]:
+        spec = SERVICES.get(name) or EXTRAS[name]
         base_file = topo.REPO / topo.NATIVE_CONFIG_DIR / f"{name}.yaml"
-        run = run_values(mission, spec, mission.results_dir / "state", stepped=mission.stepped)
+        run = deep_merge(run_values(mission, spec, mission.results_dir / "state", stepped=mission.stepped),
+                         watchers.get(name, {}))
+        if spec.drives_clock and watchers:
+            run = deep_merge(run, {"lockstep": {"observers": list(watchers)}})
         run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
         spec.config_class.load(base_file if base_file.is_file() else None, **run)  # here, not in a child process
         configs[name] = deep_merge(read_yaml(base_file) if base_file.is_file() else {}, run)
@@ -116,7 +137,8 @@ def topology(mission: MissionConfig, args: argparse.Namespace, out: Path, endpoi
         zenoh_dir.mkdir(exist_ok=True)
         shutil.copyfile(args.router_config, zenoh_dir / "router.json5")
         extra = [e for e in listen if e != endpoint]
-    specs = topo.topology([n for n in names if n not in args.remote], out / "config", zenoh_dir, endpoint)
+    specs = topo.topology([*observers(mission, args), *(n for n in names if n not in args.remote)],
+                          out / "config", zenoh_dir, endpoint)
     if extra:
         router = specs[0]
         specs[0] = replace(router, env={**router.env, "SGE_ROUTER_LISTEN": json.dumps([endpoint, *extra])})
@@ -127,11 +149,12 @@ def prepare(args: argparse.Namespace, endpoint: str) -> tuple[MissionConfig, lis
     """Everything checked, and the configs written, before any process starts; ValueError: what is wrong."""
     mission = MissionConfig(world=args.world, seed=args.seed, planner=args.planner, ablations=args.ablation,
                             budget_s=args.budget, real_time_factor=args.rtf, lockstep=args.lockstep, results_dir=args.results, robot=args.robot,
-                            profile=args.profile, segmentation=args.segmentation, odometry=args.odometry)
+                            profile=args.profile, segmentation=args.segmentation, odometry=args.odometry,
+                            overrides=VIZ_VALUES if args.viz is not None else {})
     preflight.check_world(mission.world)
     preflight.check_writable(mission.results_dir)
     specs = topology(mission, args, mission.results_dir, endpoint)
-    write_configs(mission, mission.results_dir / "config", endpoint)
+    write_configs(mission, mission.results_dir / "config", endpoint, observers(mission, args))
     return mission, specs
 
 
@@ -145,6 +168,7 @@ def main(argv: list[str]) -> int:
         return 2
     out = mission.results_dir
     shutil.rmtree(out / "state", ignore_errors=True)  # a new mission; saved state serves restarts within it
+    (out / RECORDING).unlink(missing_ok=True)  # the last mission's, as its other results are replaced
     log_file = open(out / "services.log", "w")
 
     def sink(line: str) -> None:
@@ -157,6 +181,8 @@ def main(argv: list[str]) -> int:
         flags = " ".join(f"SGE_{name.upper()}_SEQUENCED=true" for name in args.remote)
         print(f"sge run: --lockstep exact: start the remote services with {flags}, so that they take messages "
               "in the simulator's order (or run with --lockstep off, as a robot does)", file=sys.stderr)
+    print(f"sge run: the mission's bus is {endpoint} (sge record, sge viz, sge replay: --connect {endpoint})"
+          + (f"; live view on ws://127.0.0.1:{args.viz}" if args.viz is not None else ""), file=sys.stderr)
     launcher = Launcher(specs, sink=sink)
     stop = StopRequest("sge run")
     launcher.start()

@@ -9,9 +9,10 @@ from collections import Counter
 from collections.abc import Callable
 
 from schemas import DecodeError, Message, decode
-from schemas.keys import Topic
+from schemas.keys import Stream, Topic
 
 Handler = Callable[[Message], None]
+RawHandler = Callable[[str, bytes, bytes | None], None]  # key, payload, attachment
 log = logging.getLogger("sge.bus")
 
 
@@ -70,6 +71,25 @@ class Bus(ABC):
         """Count the topic as taken from the start (zero so far): a lock-stepped simulator then knows
         to wait for its first message too."""
         self.counters[f"received.{topic.path}"] += 0
+
+    # Raw keys: any key expression, bytes in and out, for what is not an SGE topic (a ROS 2 robot's
+    # keys) or must see every message as sent (the recorder).
+
+    @abstractmethod
+    def subscribe_raw(self, pattern: str, handler: RawHandler) -> None:
+        """Every sample on a key matching ``pattern``, SGE topics included, in arrival order (never a ring)."""
+
+    @abstractmethod
+    def publish_raw(self, key: str, payload: bytes, attachment: bytes | None = None,
+                    stream: Stream = Stream.CONTROL) -> None: ...
+
+    @abstractmethod
+    def declare_token(self, key: str) -> None:
+        """Hold a liveliness token at any key while this bus is open."""
+
+    @abstractmethod
+    def session_id(self) -> str:
+        """This endpoint's id as its peers see it (Zenoh's zid, in hex)."""
 
     @abstractmethod
     def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,

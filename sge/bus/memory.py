@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from schemas import Message, encode
 from schemas.keys import Stream, Topic
-from sge.bus.base import Bus, Handler, key_matches
+from sge.bus.base import Bus, Handler, RawHandler, key_matches
 
 
 @dataclass(eq=False)
@@ -34,6 +34,17 @@ class _Subscription:
                 self.handler(msg)
 
 
+@dataclass(eq=False)
+class _RawSubscription:
+    pattern: str
+    handler: RawHandler
+    owner: MemoryBus
+
+    def deliver(self, key: str, sample: tuple[bytes, bytes | None]) -> None:
+        if not self.owner.closed:
+            self.handler(key, *sample)
+
+
 class MemoryHub:
     def __init__(self, robot: str = "robot"):
         self.robot = robot
@@ -41,8 +52,10 @@ class MemoryHub:
         self.stopped = False
         # What is waiting: (subscription, key, payload) for control messages, (subscription, None, None)
         # for a sensor subscription whose ring holds a sample.
-        self._queue: deque[tuple[_Subscription, str | None, bytes | None]] = deque()
+        self._queue: deque[tuple[_Subscription | _RawSubscription, str | None, object]] = deque()
         self._subs: list[_Subscription] = []
+        self._raw_subs: list[_RawSubscription] = []
+        self.tokens: dict[str, MemoryBus] = {}  # liveliness tokens at raw keys, by their holder
         self._servers: list[tuple[str, Callable[[], Message], MemoryBus, bool]] = []  # ..., when idle
         self._timers: list[tuple[float, int, float, Callable[[], None], MemoryBus]] = []
         self._seq = itertools.count()
@@ -57,15 +70,21 @@ class MemoryHub:
         self._subs.append(sub)
         self._match_cache.clear()
 
-    def publish(self, key: str, topic: Topic, payload: bytes) -> None:
+    def subscribe_raw(self, sub: _RawSubscription) -> None:
+        self._raw_subs.append(sub)
+
+    def publish(self, key: str, stream: Stream, payload: bytes, attachment: bytes | None = None) -> None:
+        for raw in self._raw_subs:
+            if key_matches(raw.pattern, key):
+                self._queue.append((raw, key, (payload, attachment)))
         for sub in self._matching(key):
-            if topic.stream is Stream.CONTROL:
+            if stream is Stream.CONTROL:
                 self._queue.append((sub, key, payload))
                 continue
             if sub.ring is None:
                 self._queue.append((sub, None, None))
             else:
-                sub.owner.counters[f"overwritten.{topic.path}"] += 1
+                sub.owner.counters[f"overwritten.{sub.topic.path}"] += 1
             sub.ring = (key, payload)
 
     def serve(self, key: str, handler: Callable[[], Message], owner: MemoryBus, when_idle: bool) -> None:
@@ -140,11 +159,24 @@ class MemoryBus(Bus):
 
     def publish(self, topic: Topic, msg: Message, service: str | None = None) -> None:
         self.counters[f"published.{topic.path}"] += 1
-        self.hub.publish(self.key(topic, service), topic, encode(msg))
+        self.hub.publish(self.key(topic, service), topic.stream, encode(msg))
 
     def subscribe(self, topic: Topic, handler: Handler, service: str | None = None) -> None:
         self._subscribed(topic)
         self.hub.subscribe(_Subscription(self.key(topic, service), topic, handler, self))
+
+    def subscribe_raw(self, pattern: str, handler: RawHandler) -> None:
+        self.hub.subscribe_raw(_RawSubscription(pattern, handler, self))
+
+    def publish_raw(self, key: str, payload: bytes, attachment: bytes | None = None,
+                    stream: Stream = Stream.CONTROL) -> None:
+        self.hub.publish(key, stream, bytes(payload), attachment)
+
+    def declare_token(self, key: str) -> None:
+        self.hub.tokens[key] = self
+
+    def session_id(self) -> str:
+        return f"{id(self):032x}"
 
     def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
               when_idle: bool = False) -> None:
@@ -188,3 +220,5 @@ class MemoryBus(Bus):
         self.closed = True
         for service in self._services:
             self.hub.set_presence(service, self, False)
+        for key in [k for k, holder in self.hub.tokens.items() if holder is self]:
+            del self.hub.tokens[key]

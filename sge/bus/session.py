@@ -27,7 +27,7 @@ from zenoh import shm
 from schemas import Message, encode
 from schemas.codec import encode_into
 from schemas.keys import HEALTH, Stream, Topic
-from sge.bus.base import Bus, Handler, worth_logging
+from sge.bus.base import Bus, Handler, RawHandler, worth_logging
 from sge.settings import ZenohSettings
 
 TransportError = zenoh.ZError  # what opening a session or a query raises
@@ -163,6 +163,27 @@ class ZenohBus(Bus):
         sub.deliver = deliver
         self._entities.append(self.session.declare_subscriber(self.key(topic, service), on_sample))
 
+    def subscribe_raw(self, pattern: str, handler: RawHandler) -> None:
+        def on_sample(sample: zenoh.Sample) -> None:
+            key, payload = str(sample.key_expr), sample.payload.to_bytes()
+            attachment = None if sample.attachment is None else sample.attachment.to_bytes()
+            self._post(lambda: handler(key, payload, attachment))
+
+        self._entities.append(self.session.declare_subscriber(pattern, on_sample))
+
+    def publish_raw(self, key: str, payload: bytes, attachment: bytes | None = None,
+                    stream: Stream = Stream.CONTROL) -> None:
+        pub = self._publishers.get(key)
+        if pub is None:
+            pub = self._publishers[key] = self.session.declare_publisher(key, **_QOS[stream])
+        pub.put(payload, attachment=attachment)
+
+    def declare_token(self, key: str) -> None:
+        self._entities.append(self.session.liveliness().declare_token(key))
+
+    def session_id(self) -> str:
+        return str(self.session.info.zid())
+
     def hold(self, exempt: frozenset[str] = frozenset()) -> None:
         self._held, self._exempt = {}, exempt
 
@@ -258,7 +279,7 @@ class ZenohBus(Bus):
         return bool(list(info.routers_zid()) or list(info.peers_zid()))
 
     def declare_alive(self, service: str) -> None:
-        self._entities.append(self.session.liveliness().declare_token(HEALTH.format(robot=self.robot, service=service)))
+        self.declare_token(HEALTH.format(robot=self.robot, service=service))
 
     def alive(self, timeout: float = 1.0) -> set[str]:
         pattern = HEALTH.format(robot=self.robot, service="*")

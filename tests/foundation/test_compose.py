@@ -74,7 +74,7 @@ def test_one_image_core_services_without_profile_and_the_profiles():
         service = process_of(svc)
         expected = ["gpu"] if name == "segmentation-gpu" else [service.profile] if service.profile else None
         assert svc.get("profiles") == expected, name
-    assert {p for svc in COMPOSE.values() for p in svc.get("profiles", [])} == {"sim", "viz", "gpu", "baseline"}
+    assert {p for svc in COMPOSE.values() for p in svc.get("profiles", [])} == {"sim", "viz", "gpu", "baseline", "record", "ros2"}
     gpu = COMPOSE["segmentation-gpu"]["deploy"]["resources"]["reservations"]["devices"][0]
     assert gpu["driver"] == "nvidia" and "gpu" in gpu["capabilities"]
 

@@ -91,7 +91,7 @@ def test_node_keeps_running_after_a_malformed_message_and_counts_it():
     key = LABELS_GT.key("robot")
     good = LabelImage(header=Header(seq=5), data=np.ones((2, 3), np.uint8), classes=["x", "y"])
     for payload in (b"\x00garbage that is no message", encode(PoseStamped()), encode(good)):  # PoseStamped: wrong schema
-        hub.publish(key, LABELS_GT, payload)
+        hub.publish(key, LABELS_GT.stream, payload)
         hub.drain()
     assert [m.header.seq for m in out] == [5]
     assert node.counters["dropped.decode.camera/labels_gt"] == 2
@@ -119,3 +119,25 @@ def test_sensor_streams_keep_the_latest_undelivered_sample_and_control_streams_k
     sender.publish(LABELS, LabelImage(header=Header(seq=3), data=np.zeros((1, 1), np.uint8), classes=["x"]))
     hub.drain()
     assert [m.header.seq for m in labels] == [2, 3]  # a delivered sample frees the ring
+
+
+def test_raw_keys_carry_bytes_and_attachments_and_see_every_topic_message():
+    hub = MemoryHub()
+    sender, listener = hub.bus(), hub.bus()
+    seen = []
+    listener.subscribe_raw("sge/robot/**", lambda key, payload, att: seen.append((key, att)))
+    listener.subscribe_raw("0/way_point/*", lambda key, payload, att: seen.append((key, payload, att)))
+    for stamp in (1.0, 2.0):  # a sensor topic: a typed subscriber would keep only the last; a raw one gets both
+        sender.publish(LABELS_GT, LabelImage(header=Header(stamp=stamp), data=np.zeros((2, 2), np.uint8)))
+    sender.publish_raw("0/way_point/x", b"cdr", attachment=b"33 bytes")
+    hub.drain()
+    assert seen == [(LABELS_GT.key("robot"), None), (LABELS_GT.key("robot"), None), ("0/way_point/x", b"cdr", b"33 bytes")]
+
+
+def test_a_token_at_a_raw_key_goes_with_its_bus():
+    hub = MemoryHub()
+    bus = hub.bus()
+    bus.declare_token("@ros2_lv/0/abc/0/0/NN/%/%/node")
+    assert set(hub.tokens) == {"@ros2_lv/0/abc/0/0/NN/%/%/node"}
+    bus.close()
+    assert not hub.tokens

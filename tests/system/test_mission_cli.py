@@ -80,3 +80,15 @@ def test_remote_services_are_not_started_here_and_a_router_config_adds_its_endpo
     frontier = parse_args(["--planner", "frontier", "--remote", "segmentation"])
     with pytest.raises(ValueError, match="not a service of this mission"):
         topology(MissionConfig(planner="frontier"), frontier, tmp_path / "r", "tcp/127.0.0.1:7000")
+
+
+def test_recording_and_the_live_view_are_watchers_the_simulators_clock_waits_for(tmp_path):
+    from app.mission.cli import RECORDING, parse_args, prepare
+
+    args = parse_args(["--record", "--viz", "9100", "--budget", "10", "--results", str(tmp_path / "run")])
+    _, specs = prepare(args, "tcp/127.0.0.1:7447")
+    assert {"recorder", "viz"} <= {s.name for s in specs}
+    written = {p.stem: yaml.safe_load(p.read_text()) for p in (tmp_path / "run" / "config").glob("*.yaml")}
+    assert written["sim_bridge"]["lockstep"]["observers"] == ["recorder", "viz"]
+    assert written["recorder"]["output"] == str(tmp_path / "run" / RECORDING)
+    assert written["viz"]["live_port"] == 9100 and written["sampler"]["debug"] is True  # the utility panels

@@ -61,7 +61,7 @@ def test_undecodable_messages_are_logged_the_first_tenth_and_hundredth_time(capl
     hub = MemoryHub("robot")
     monitor = Monitor(hub.bus())
     for _ in range(150):
-        hub.publish(PROGRESS.key("robot"), PROGRESS, b"\x00garbage that is no message")
+        hub.publish(PROGRESS.key("robot"), PROGRESS.stream, b"\x00garbage that is no message")
         hub.drain()
     assert monitor.dropped == {"dropped.decode.supervisor/progress": 150}
     lines = [r.getMessage() for r in caplog.records]

@@ -1,0 +1,1 @@
+"""The bridges' front doors: recording, replay, the live view."""

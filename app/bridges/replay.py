@@ -1,0 +1,126 @@
+"""``sge replay FILE``: republish an SGE recording (MCAP) or a robot's ROS 1/2 bag on the bus, with its
+timing, so that any service can be rerun on recorded data.
+
+Both are paced by their receive times (an SGE recording's log times: the recorder's clock; ``--rate 10``
+plays them ten times as fast as they were recorded), not by the messages' own stamps, which are on
+several clocks (the simulator's, a service's for its diagnostics). A bag's topics are mapped to SGE's by
+the ROS 2 bridge's topic table (``--map``, a ros2_bridge YAML; the CMU autonomy stack's topics by
+default). The file is only read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from app import preflight
+from app.bridges.recording import Report, profile, read_recording
+from app.launch_config import NATIVE_ROUTER_LISTEN
+from schemas import Message
+from schemas.keys import Topic
+from sge.bus.base import key_matches
+from sim_bridge.reading import is_mcap
+from sim_bridge.ros2.bags import BagError, read_bag
+from sim_bridge.ros2.config import Ros2Config
+
+START_WAIT_S = 30.0  # for --wait-for: how long the services may take to come up
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = preflight.Parser(prog="sge replay", description="republish a recording or a ROS bag on the bus")
+    p.add_argument("file", type=Path, help="an SGE recording (.mcap), a ROS 1 .bag, or a ROS 2 bag folder")
+    pace = p.add_mutually_exclusive_group()
+    pace.add_argument("--rate", type=preflight.positive, default=1.0,
+                      help="times as fast as it was recorded (default 1)")
+    pace.add_argument("--fast", action="store_true", help="as fast as it reads, no waiting")
+    p.add_argument("--keys", default="**", help="replay the keys under sge/<robot>/ that match (default all)")
+    p.add_argument("--skip", action="append", default=[], metavar="PATTERN",
+                   help="leave out the keys that match, e.g. 'planner/**' to rerun the planner; repeatable")
+    p.add_argument("--map", type=Path, help="a bag's topic table: a ros2_bridge YAML (default: CMU stack topics)")
+    p.add_argument("--connect", type=preflight.endpoint, default=NATIVE_ROUTER_LISTEN, help="the Zenoh router")
+    p.add_argument("--robot", type=preflight.key_chunk, default="robot", help="publish under sge/<robot>/")
+    p.add_argument("--wait-for", action="append", default=[], metavar="SERVICE",
+                   help="start once this service is alive on the bus; repeatable")
+    return p.parse_args(argv)
+
+
+def recorded(path: Path, args: argparse.Namespace, report: Report) -> Iterator[tuple[float, Topic, str | None, Message]]:
+    """(pacing time in s, topic, service, message), in file order."""
+    if path.is_file() and is_mcap(path) and profile(path) not in ("ros1", "ros2"):
+        for r in read_recording(path, report):
+            yield r.log_time_ns * 1e-9, r.topic, r.service, r.msg
+        return
+    inputs = Ros2Config.load(args.map).inputs if args.map else None
+    for time_ns, topic, msg in read_bag(path, inputs, report):
+        yield time_ns * 1e-9, topic, None, msg
+
+
+class Pacer:
+    """Sleeps so that pacing time ``t`` comes ``(t - first) / rate`` after the start; a time that goes
+    back (streams stamped out of order) is sent at once."""
+
+    def __init__(self, rate: float | None):
+        self.rate = rate
+        self.first: float | None = None
+        self.start = time.monotonic()
+
+    def wait(self, t: float) -> None:
+        if self.rate is None:
+            return
+        if self.first is None:
+            self.first, self.start = t, time.monotonic()
+        delay = self.start + (t - self.first) / self.rate - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
+
+def selected(args: argparse.Namespace, topic: Topic, service: str | None) -> bool:
+    path = topic.path if service is None else f"{topic.path}/{service}"
+    return key_matches(args.keys, path) and not any(key_matches(skip, path) for skip in args.skip)
+
+
+def main(argv: list[str]) -> int:
+    args = parse_args(argv)
+    if not args.file.exists():
+        print(f"sge replay: {args.file}: no such file", file=sys.stderr)
+        return 2
+    from sge.bus.session import ZenohBus  # here: `sge replay --help` needs no transport
+    from sge.settings import ZenohSettings
+
+    bus = ZenohBus(args.robot, ZenohSettings(mode="peer", connect=[args.connect], listen=["tcp/127.0.0.1:0"]))
+    report, sent, left_out = Report(), 0, 0
+    try:
+        if not wait_for(bus, args.wait_for):
+            return 2
+        pacer, started = Pacer(None if args.fast else args.rate), time.monotonic()
+        for t, topic, service, msg in recorded(args.file, args, report):
+            if not selected(args, topic, service):
+                left_out += 1
+                continue
+            pacer.wait(t)
+            bus.publish(topic, msg, service)
+            sent += 1
+    except BagError as e:
+        print(f"sge replay: {e}", file=sys.stderr)
+        return 2
+    finally:
+        time.sleep(0.2)  # let the last control messages leave before the session closes
+        bus.close()
+    problems = sum(report.counts.values())
+    print(f"sge replay: {sent} messages replayed from {args.file} in {time.monotonic() - started:.1f} s, "
+          f"{left_out} left out by --keys/--skip, {problems} unreadable"
+          + (f" ({', '.join(f'{k} {v}' for k, v in sorted(report.counts.items()))})" if problems else ""),
+          file=sys.stderr)
+    return 0 if sent else 1
+
+
+def wait_for(bus, services: list[str]) -> bool:
+    end = time.monotonic() + START_WAIT_S
+    while missing := set(services) - bus.alive(timeout=0.5):
+        if time.monotonic() > end:
+            print(f"sge replay: {', '.join(sorted(missing))} not alive after {START_WAIT_S:.0f} s", file=sys.stderr)
+            return False
+    return True

@@ -1,0 +1,2 @@
+"""Recorder: every message on the bus into MCAP, the viewable ones in Foxglove's schemas too, and the
+same views live over the Foxglove WebSocket protocol (``sge record``, ``sge viz``)."""
