@@ -38,6 +38,13 @@ def schema_of(topic: Topic) -> tuple[str, str, bytes]:
     return topic.model.SCHEMA, "jsonschema", json.dumps(topic.model.model_json_schema()).encode()
 
 
+@functools.cache
+def foxglove_schema(kind: type) -> tuple[str, str, bytes]:
+    """A Foxglove message type's schema record: its protobuf FileDescriptorSet."""
+    schema = kind.get_schema()
+    return schema.name, schema.encoding, bytes(schema.data)
+
+
 def nanoseconds(stamp: float) -> int:
     return max(int(round(stamp * 1e9)), 0)
 
@@ -108,9 +115,7 @@ class Recorder:
     def _write_view(self, channel: str, view, log_ns: int, stamp_ns: int, to_live: bool, adds: bool) -> None:
         data = view.encode()
         if self.foxglove_file:
-            kind = type(view).get_schema()
-            channel_id = self.file.channel(channel, "protobuf", (kind.name, kind.encoding, bytes(kind.data)))
-            self.file.write(channel_id, data, log_ns, stamp_ns)
+            self.file.write(self.file.channel(channel, "protobuf", foxglove_schema(type(view))), data, log_ns, stamp_ns)
         if to_live:
             self.live.log(channel, data, log_ns, adds)
             self.live_messages += 1

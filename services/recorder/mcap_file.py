@@ -37,7 +37,6 @@ class McapFile:
         self._schemas: dict[tuple[str, str], int] = {}
         self._channels: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
-        self.messages = 0
 
     def channel(self, topic: str, encoding: str, schema: tuple[str, str, bytes] | None = None,
                 metadata: dict[str, str] | None = None) -> int:
@@ -59,14 +58,10 @@ class McapFile:
         sequence = self._sequence[channel_id] = self._sequence.get(channel_id, 0) + 1
         self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
                                  publish_time=publish_time_ns, sequence=sequence)
-        self.messages += 1
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the OS (it then survives the process)."""
         self._writer.flush()
-
-    def size(self) -> int:
-        return self._file.tell()
 
     def close(self) -> None:
         """Write the summary (indexes, statistics) and close the file."""
