@@ -16,6 +16,8 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from sge.bus.base import worth_logging
+
 log = logging.getLogger("sge.reading")
 MAX_PROBLEMS = 200  # lines kept in a report; the counts go on
 MAGIC = b"\x89MCAP0\r\n"
@@ -33,7 +35,7 @@ class ReadReport:
         self.counts[reason] += 1
         if len(self.problems) < MAX_PROBLEMS:
             self.problems.append(line)
-        if str(self.counts[reason]).rstrip("0") == "1":  # the 1st, 10th, 100th...: no flood
+        if worth_logging(self.counts[reason]):
             log.warning("%s [%s #%d]", line, reason, self.counts[reason])
 
 
