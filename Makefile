@@ -62,15 +62,19 @@ certs: ## a CA and certificates for the GPU box over mutual TLS, in deploy/tls (
 lint: setup ## ruff check
 	$(VENV)/bin/ruff check .
 
-wheelhouse: setup ## the image's Python packages as wheels in deploy/wheelhouse (needs PyPI; copy it to an offline robot)
+wheelhouse: setup $(WHEELHOUSE)/.complete ## the image's Python packages as wheels in deploy/wheelhouse (needs PyPI; copy it to an offline robot)
+
+# Made again whenever pyproject.toml changes, so the image never misses a new dependency.
+$(WHEELHOUSE)/.complete: pyproject.toml
 	$(VENV)/bin/pip wheel -q --wheel-dir $(WHEELHOUSE) . 'setuptools>=77'
 	rm -f $(WHEELHOUSE)/sge-*.whl
+	touch $@
 
 base-image: ## a base image from Debian's packages (sge-base:bookworm), for a machine with no image registry
 	bash deploy/base-image.sh sge-base:bookworm
 
 image: ## build sge:latest offline: wheels from deploy/wheelhouse, base pulled or made from Debian's packages
-	@ls $(WHEELHOUSE)/torch-*.whl >/dev/null 2>&1 || $(MAKE) wheelhouse
+	$(MAKE) wheelhouse
 	bash deploy/image.sh $(BASE_IMAGE)
 
 test-deploy: setup ## build the image, run a mission in containers, swap a service mid-way, tear down (~10 min)

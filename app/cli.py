@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("app.bridges.record:record", "record a mission into MCAP: sge record OUT.mcap [--keys K]"),
     "replay": ("app.bridges.replay", "republish an MCAP recording or a ROS bag: sge replay FILE [--rate R]"),
     "viz": ("app.bridges.record:viz", "serve a mission live to the Foxglove app over WebSocket"),
+    "config": ("app.config_cli", "change a running service's configuration: sge config SERVICE KEY=VALUE ..."),
+    "acl": ("app.access", "write the router's mutual-TLS, default-deny access control: sge acl [--out FILE]"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
     "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults, odom, replay"),
 }

@@ -99,6 +99,16 @@ def check_configs(services: list[ServiceSpec], config_dir: Path) -> None:
             check_world(config.world, f"{path}: world")
 
 
+def check_certificates(folder: Path, identities: list[str]) -> None:
+    """The files of ``make certs`` a run with these identities needs, each readable."""
+    names = ["ca.pem", "router-cert.pem", "router-key.pem"]
+    names += [f"{i}-{part}.pem" for i in dict.fromkeys(identities) for part in ("cert", "key")]
+    missing = [n for n in names if not (folder / n).is_file()]
+    if missing:
+        raise ValueError(f"--tls {folder}: no {', '.join(missing[:4])}{' ...' if len(missing) > 4 else ''} "
+                         "(make certs writes them: bash deploy/certs.sh FOLDER)")
+
+
 def check_router_config(path: Path, what: str) -> list[str]:
     """A Zenoh JSON5 file the router will read; its listen endpoints."""
     from sge.bus.session import listen_endpoints

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# `make certs`: a CA, the robot router's certificate and the GPU box's client certificate, for Zenoh
-# over mutual TLS. Usage: deploy/certs.sh [OUT] (default deploy/tls); the router's names and addresses
-# come from SGE_CERT_HOSTS (default "robot.local localhost 127.0.0.1"): a client must connect to one.
+# `make certs`: a CA, the robot router's certificate and one certificate per identity (each service,
+# `operator` for a person's tools, `ros2_robot` for a ROS 2 robot's rmw_zenoh), for Zenoh over mutual
+# TLS; the router's access control (app/access.py) knows each by its common name, sge-<identity>.
+# Usage: deploy/certs.sh [OUT] (default deploy/tls); the router's names and addresses come from
+# SGE_CERT_HOSTS (default "robot.local router localhost 127.0.0.1"): a client must connect to one.
 set -euo pipefail
 out="${1:-deploy/tls}"
-hosts="${SGE_CERT_HOSTS:-robot.local localhost 127.0.0.1}"
+hosts="${SGE_CERT_HOSTS:-robot.local router localhost 127.0.0.1}"
+identities="${SGE_CERT_IDENTITIES:-sim_bridge odometry segmentation sampler validator planner supervisor frontier monitor recorder viz ros2_bridge operator ros2_robot}"
 days="${SGE_CERT_DAYS:-825}"
 mkdir -p "$out"
 cd "$out"
@@ -26,9 +29,9 @@ leaf() {  # name, subject, subjectAltName
   rm -f "$1.csr"
 }
 leaf router "sge-router" "${san%,}"
-leaf client "sge-gpu-box" "DNS:sge-gpu-box"
-mv client-cert.pem cert.pem
-mv client-key.pem key.pem
+for name in $identities; do
+  leaf "$name" "sge-$name" "DNS:sge-${name//_/-}"
+done
 rm -f ca.srl
-chmod 600 ./*-key.pem key.pem
-echo "wrote $(pwd): ca.pem (keep ca-key.pem off the robot), router-cert.pem + router-key.pem (robot), cert.pem + key.pem (GPU box); router names: $hosts"
+chmod 600 ./*-key.pem
+echo "wrote $(pwd): ca.pem (keep ca-key.pem off the robot), router-cert.pem + router-key.pem, <identity>-cert.pem + <identity>-key.pem for: $identities; router names: $hosts"

@@ -98,6 +98,7 @@ class Node:
             self.log.warning("rejected configuration update %s: %s", msg.values, e)
             return
         self.counters["config_applied"] += 1
+        self.log.info("configuration updated: %s", msg.values)
         self.config = new
         self.reconfigure(new)
 

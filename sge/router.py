@@ -13,9 +13,10 @@ import os
 import sys
 from pathlib import Path
 
-from sge.bus.session import TransportError, open_session
+from sge.bus.session import TransportError, open_session, zenoh_config
 from sge.runtime import StopRequest
 from sge.settings import ZenohSettings
+from sge.zenoh_log import ZenohLog
 
 log = logging.getLogger("sge.router")
 
@@ -43,19 +44,23 @@ def listen_endpoints(args: argparse.Namespace) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level="INFO", format="%(asctime)s %(levelname)s %(name)s: %(message)s", datefmt="%H:%M:%S")
     args = parse_args(argv)
+    zenoh_log = ZenohLog()
     try:
         settings = ZenohSettings(mode="router", config_file=args.config, listen=listen_endpoints(args))
+        access_control = json.loads(zenoh_config(settings).get_json("access_control/enabled"))
+        zenoh_log.start(access_control)
         session = open_session(settings)
     except (ValueError, TransportError) as e:
         print(f"sge-router: cannot start: {e}", file=sys.stderr)
         return 2
     stop = StopRequest("router")
-    log.info("router %s listening on %s", session.info.zid(), settings.listen or "the file's endpoints")
+    log.info("router %s listening on %s%s", session.info.zid(), settings.listen or "the file's endpoints",
+             ", access control on (refusals logged)" if access_control else "")
     try:
         stop.wait(args.max_seconds)
     finally:
         session.close()
-    log.info("router stopped")
+    log.info("router stopped; %s", zenoh_log.summary())
     return 0
 
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import yaml
 
+from app import access, preflight
 from app import launch_config as topo
-from app import preflight
 from app.launcher import Launcher
 from app.mission.config import MissionConfig
 from app.mission.latency import LatencyProbe
@@ -70,8 +70,11 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                    help="a service of the mission that runs on another machine (not started here), e.g. "
                         "segmentation on a GPU box; repeatable")
     p.add_argument("--router-config", type=Path,
-                   help="Zenoh JSON5 file for the mission's router, e.g. a TLS listener for a GPU box "
-                        "(deploy/zenoh/router-tls.json5); its listen endpoints join the loopback one")
+                   help="Zenoh JSON5 file for the mission's router, e.g. a TLS listener for a GPU box; "
+                        "its listen endpoints join the loopback one")
+    p.add_argument("--tls", type=Path, metavar="DIR",
+                   help="the certificates of `make certs`: every process joins over mutual TLS with its own, "
+                        "and the router's access control (sge acl) lets each put only its own keys")
     p.add_argument("--odometry", choices=["ground_truth", "kiss_icp"], default="ground_truth",
                    help="kiss_icp: the services work from LiDAR odometry; ground_truth: from the simulator's pose")
     p.add_argument("--profile", choices=["full", "fast", "vlp16"], default="full",
@@ -103,7 +106,15 @@ def observers(mission: MissionConfig, args: argparse.Namespace) -> dict[str, dic
     return out
 
 
-def write_configs(mission: MissionConfig, out: Path, endpoint: str, watchers: dict[str, dict] | None = None) -> None:
+def bus_settings(name: str, endpoint: str, tls: Path | None) -> ZenohSettings:
+    """How a process of this run joins its bus: a peer on loopback, or a client with its certificate."""
+    if tls:
+        return access.client_settings(name, tls.resolve(), endpoint)
+    return ZenohSettings(mode="peer", connect=[endpoint], listen=["tcp/127.0.0.1:0"])
+
+
+def write_configs(mission: MissionConfig, out: Path, endpoint: str, watchers: dict[str, dict] | None = None,
+                  tls: Path | None = None) -> None:
     """One YAML per service (and per watcher: the recorder, the live view, with their values): the
     deploy/config file, this mission's values, and this run's bus and folders. Every one is validated
     before any is written (``ConfigError``: the file and line, or the key)."""
@@ -115,7 +126,8 @@ def write_configs(mission: MissionConfig, out: Path, endpoint: str, watchers: di
                          watchers.get(name, {}))
         if spec.drives_clock and watchers:
             run = deep_merge(run, {"lockstep": {"observers": list(watchers)}})
-        run["zenoh"] = {"mode": "peer", "connect": [endpoint], "listen": ["tcp/127.0.0.1:0"]}
+        run["zenoh"] = bus_settings(name, endpoint, tls).model_dump(
+            mode="json", include={"mode", "connect", "listen", "tls"} if tls else {"mode", "connect", "listen"})
         spec.config_class.load(base_file if base_file.is_file() else None, **run)  # here, not in a child process
         configs[name] = deep_merge(read_yaml(base_file) if base_file.is_file() else {}, run)
     out.mkdir(parents=True, exist_ok=True)
@@ -131,7 +143,14 @@ def topology(mission: MissionConfig, args: argparse.Namespace, out: Path, endpoi
         raise ValueError(f"--remote {', '.join(unknown)}: not a service of this mission ({', '.join(names)})")
     zenoh_dir = topo.REPO / topo.NATIVE_ZENOH_DIR
     extra: list[str] = []
-    if args.router_config:
+    if args.tls:
+        if args.router_config:
+            raise ValueError("--tls writes the router's config itself: leave out --router-config")
+        preflight.check_certificates(args.tls, [*observers(mission, args), *names, access.OPERATOR])
+        zenoh_dir = out / "zenoh"
+        zenoh_dir.mkdir(exist_ok=True)
+        (zenoh_dir / "router.json5").write_text(access.render(access.router_config(str(args.tls.resolve()), [endpoint])))
+    elif args.router_config:
         listen = preflight.check_router_config(args.router_config, "--router-config")
         zenoh_dir = out / "zenoh"
         zenoh_dir.mkdir(exist_ok=True)
@@ -154,13 +173,13 @@ def prepare(args: argparse.Namespace, endpoint: str) -> tuple[MissionConfig, lis
     preflight.check_world(mission.world)
     preflight.check_writable(mission.results_dir)
     specs = topology(mission, args, mission.results_dir, endpoint)
-    write_configs(mission, mission.results_dir / "config", endpoint, observers(mission, args))
+    write_configs(mission, mission.results_dir / "config", endpoint, observers(mission, args), args.tls)
     return mission, specs
 
 
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"{'tls' if args.tls else 'tcp'}/127.0.0.1:{free_port()}"
     try:
         mission, specs = prepare(args, endpoint)
     except ValueError as e:
@@ -181,13 +200,15 @@ def main(argv: list[str]) -> int:
         flags = " ".join(f"SGE_{name.upper()}_SEQUENCED=true" for name in args.remote)
         print(f"sge run: --lockstep exact: start the remote services with {flags}, so that they take messages "
               "in the simulator's order (or run with --lockstep off, as a robot does)", file=sys.stderr)
-    print(f"sge run: the mission's bus is {endpoint} (sge record, sge viz, sge replay: --connect {endpoint})"
+    tools = "mutual TLS; the router's refusals are in services.log" if args.tls else \
+        f"sge record, sge viz, sge replay: --connect {endpoint}"
+    print(f"sge run: the mission's bus is {endpoint} ({tools})"
           + (f"; live view on ws://127.0.0.1:{args.viz}" if args.viz is not None else ""), file=sys.stderr)
     launcher = Launcher(specs, sink=sink)
     stop = StopRequest("sge run")
     launcher.start()
 
-    bus = ZenohBus(mission.robot, ZenohSettings(mode="peer", connect=[endpoint], listen=["tcp/127.0.0.1:0"]))
+    bus = ZenohBus(mission.robot, bus_settings(access.OPERATOR, endpoint, args.tls))
     monitor, probe = Monitor(bus), LatencyProbe(bus)
     wall = WallLimit(STALL_S, per_step=True) if mission.stepped else \
         WallLimit(mission.budget_s / mission.real_time_factor * 2 + 120, per_step=False)

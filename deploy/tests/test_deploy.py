@@ -6,7 +6,9 @@ container healthy; the sampler swapped mid-mission for one with other coefficien
 container recreated, and what it publishes follows the new ones); the planner restarted and resuming
 from the state volume; the mission complete with no container restarted by a crash; after ``down``
 and ``up`` the supervisor resumes from the same volume; ``down -v`` leaves nothing behind. Then the GPU
-box's compose file, run here with the CPU image, joins the robot's router over mutual TLS.
+box's compose file, run here with the CPU image, joins the robot's router over mutual TLS, with the robot
+under docker-compose.secure.yml (every container over TLS with its own certificate, the router's access
+control refusing a goal put with the planner's certificate, and saying so in its log).
 """
 
 from __future__ import annotations
@@ -22,7 +24,10 @@ from pathlib import Path
 import pytest
 import yaml
 
-from schemas.keys import CANDIDATES, LABELS, METRICS, PROGRESS
+from app import access
+from schemas.exploration import NavGoal
+from schemas.geometry import Vector3
+from schemas.keys import CANDIDATES, LABELS, METRICS, NAV_GOAL, PROGRESS
 from sge.bus.session import ZenohBus
 from sge.settings import ZenohSettings
 
@@ -86,9 +91,9 @@ def all_healthy(names: set[str], project: str = PROJECT) -> bool:
 class Observer:
     """A Zenoh client of the router's published port: candidates (wall time, size), progress, metrics."""
 
-    def __init__(self):
-        self.bus = ZenohBus("robot", ZenohSettings(mode="client", connect=["tcp/127.0.0.1:7447"], listen=[],
-                                                   shared_memory=False))
+    def __init__(self, settings: ZenohSettings | None = None):
+        self.bus = ZenohBus("robot", settings or ZenohSettings(mode="client", connect=["tcp/127.0.0.1:7447"], listen=[],
+                                                               shared_memory=False))
         self.candidates: list[tuple[float, int]] = []
         self.labels: list[bool] = []  # per label image: carries a confidence (the model's, not the oracle's)
         self.progress = None
@@ -193,15 +198,14 @@ def gpu_box_file(folder: Path, tls: Path) -> Path:
     return path
 
 
-def test_the_gpu_box_compose_file_joins_the_robots_router_over_mutual_tls(project):
+def test_the_gpu_box_joins_a_robot_under_mutual_tls_and_access_control(project, monkeypatch):
     tls = project / "tls"
-    subprocess.run(["bash", str(REPO / "deploy/certs.sh"), str(tls)], env={**os.environ, "SGE_CERT_HOSTS": "router"},
+    subprocess.run(["bash", str(REPO / "deploy/certs.sh"), str(tls)], env={**os.environ, "SGE_CERT_HOSTS": "router 127.0.0.1"},
                    check=True, capture_output=True)
     for pem in tls.glob("*.pem"):
         pem.chmod(0o644)  # the containers' user (uid 1000) reads them; they are this test's only
-    robot_tls = project / "robot-tls.yml"
-    robot_tls.write_text(yaml.safe_dump({"services": {"router": {"volumes": [f"{tls}:/etc/sge/tls:ro"]}}}))
-    robot = (REPO / "deploy/docker-compose.tls.yml", robot_tls)
+    monkeypatch.setenv("SGE_TLS_DIR", str(tls))
+    robot = (REPO / "deploy/docker-compose.secure.yml",)
     compose("--profile", "sim", "up", "-d", "--scale", "segmentation=0", files=robot)
     wait_for("the robot's containers healthy", lambda: all_healthy({"router", "sim_bridge", "sampler", "supervisor"}),
              timeout=180)
@@ -210,12 +214,18 @@ def test_the_gpu_box_compose_file_joins_the_robots_router_over_mutual_tls(projec
     compose("up", "-d", project=GPU_PROJECT, base=gpu)
     wait_for("the GPU box's segmentation healthy over TLS",
              lambda: all_healthy({"segmentation"}, project=GPU_PROJECT), timeout=180)
-    observer = Observer()
+    observer = Observer(access.client_settings("monitor", tls, "tls/127.0.0.1:7448"))
+    spoofer = ZenohBus("robot", access.client_settings("planner", tls, "tls/127.0.0.1:7448"))
     try:
         labels = wait_for("labels from the GPU box", lambda: len(observer.labels) >= 10 and observer.labels, timeout=120)
         assert all(labels), "labels without confidence: the oracle, not the GPU box's model"
         wait_for("candidates drawn from them", lambda: len(observer.sizes_since(0)) >= 5, timeout=120)
+        spoofer.publish(NAV_GOAL, NavGoal(goal_id=666, position=Vector3(x=50.0, y=50.0, z=0.0)))
+        wait_for("the router's refusal of a goal from the planner's certificate",
+                 lambda: "refused: sge-planner may not put on sge/robot/nav/goal" in compose("logs", "--no-color", "router"),
+                 timeout=30)
     finally:
+        spoofer.close()
         observer.close()
     assert "segmentation" not in containers(), "the robot runs a segmentation of its own"
     logs = compose("logs", "--no-color", project=GPU_PROJECT, base=gpu)

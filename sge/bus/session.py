@@ -65,6 +65,11 @@ def listen_endpoints(path: Path) -> list[str]:
     return list(endpoints.get("router", []) if isinstance(endpoints, dict) else endpoints or [])
 
 
+def start_zenoh_log(directives: str) -> None:
+    """Zenoh's own log, on standard output, at these tracing directives (``RUST_LOG`` wins if set)."""
+    zenoh.init_log_from_env_or(directives)
+
+
 def open_session(settings: ZenohSettings) -> zenoh.Session:
     return zenoh.open(zenoh_config(settings))
 

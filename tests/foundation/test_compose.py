@@ -111,16 +111,20 @@ def test_the_image_runs_as_a_user_that_owns_every_folder_it_writes():
     assert re.search(r"^WORKDIR /var/lib/sge$", final, re.M)  # results/... defaults land on the volumes
 
 
-@pytest.mark.parametrize("path", ["docker-compose.yml", "deploy/docker-compose.gpu.yml"])
+FILES = [["docker-compose.yml"], ["deploy/docker-compose.gpu.yml"], ["docker-compose.yml", "deploy/docker-compose.secure.yml"]]
+
+
+@pytest.mark.parametrize("path", ["docker-compose.yml", "deploy/docker-compose.gpu.yml", "deploy/docker-compose.secure.yml"])
 def test_compose_files_have_only_keys_docker_compose_1_29_accepts(path):
     top = yaml.safe_load((lc.REPO / path).read_text())
     assert {k for k in top if not k.startswith("x-")} <= {"services", "volumes", "networks"}, path
 
 
 @pytest.mark.skipif(shutil.which("docker-compose") is None, reason="Debian's docker-compose is not installed")
-@pytest.mark.parametrize("path", ["docker-compose.yml", "deploy/docker-compose.gpu.yml"])
-def test_docker_compose_1_29_reads_the_file(path):
-    done = subprocess.run(["docker-compose", "-f", path, "config", "-q"], cwd=lc.REPO, capture_output=True, text=True)
+@pytest.mark.parametrize("files", FILES, ids=["+".join(f) for f in FILES])
+def test_docker_compose_1_29_reads_the_file(files):
+    done = subprocess.run(["docker-compose", *(a for f in files for a in ("-f", f)), "config", "-q"], cwd=lc.REPO,
+                          capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
 
 
@@ -187,13 +191,34 @@ def test_zenoh_configs_load_and_keep_multicast_scouting_off(name, mode, listen, 
         assert yaml.safe_load(config.get_json("listen/endpoints")) == listen
 
 
-def test_the_tls_override_gives_the_router_a_mutual_tls_listener_for_the_gpu_box():
-    router = yaml.safe_load((lc.REPO / "deploy/docker-compose.tls.yml").read_text())["services"]["router"]
+SECURE = yaml.safe_load((lc.REPO / "deploy/docker-compose.secure.yml").read_text())["services"]
+TLS_SOURCE = "${SGE_TLS_DIR:-./deploy/tls}"
+
+
+def test_the_secure_override_gives_the_router_mutual_tls_and_access_control():
+    router = SECURE["router"]
     config_path = router["command"][-1]
-    assert router["command"][:-1] == lc.container_command(ROUTER)[:-1] and lc.to_native_path(config_path).is_file()
-    assert router["ports"] == ["7448:7448"] and router["volumes"] == ["./deploy/tls:/etc/sge/tls:ro"]
+    assert router["command"][:-1] == lc.container_command(ROUTER)[:-1]
+    assert lc.to_native_path(config_path) == lc.REPO / "deploy/zenoh/router-secure.json5"
+    assert router["ports"] == ["7448:7448"]
+    assert router["volumes"] == [f"{TLS_SOURCE}/{f}:/etc/sge/tls/{f}:ro" for f in ("ca.pem", "router-cert.pem", "router-key.pem")]
     config = zenoh.Config.from_file(str(lc.to_native_path(config_path)))
-    assert "tls/0.0.0.0:7448" in yaml.safe_load(config.get_json("listen/endpoints"))
-    tls = yaml.safe_load(config.get_json("transport/link/tls"))
-    assert tls["enable_mtls"] is True
-    assert all(tls[k].startswith("/etc/sge/tls/") for k in ("root_ca_certificate", "listen_certificate", "listen_private_key"))
+    listen = yaml.safe_load(config.get_json("listen/endpoints"))
+    assert [e for e in listen if e.startswith("tcp/")] == [f"tcp/127.0.0.1:{lc.ROUTER_PORT}"], "plain TCP beyond loopback"
+    assert yaml.safe_load(config.get_json("access_control/default_permission")) == "deny"
+
+
+@pytest.mark.parametrize("name", [n for n in COMPOSE if n != ROUTER.name])
+def test_the_secure_override_joins_each_service_with_its_own_certificate_only(name, monkeypatch):
+    service = process_of(COMPOSE[name])
+    svc = SECURE[name]
+    assert svc["volumes"] == [f"{TLS_SOURCE}/ca.pem:/etc/sge/tls/ca.pem:ro",
+                              f"{TLS_SOURCE}/{service.name}-cert.pem:/etc/sge/tls/cert.pem:ro",
+                              f"{TLS_SOURCE}/{service.name}-key.pem:/etc/sge/tls/key.pem:ro"]
+    for key, value in {**COMPOSE[name]["environment"], **svc["environment"]}.items():
+        monkeypatch.setenv(key, expand(str(value)))
+    zenoh_settings = service.config_class.load(lc.REPO / lc.NATIVE_CONFIG_DIR / f"{service.name}.yaml").zenoh
+    assert zenoh_settings.mode == "client" and zenoh_settings.connect == ["tls/router:7448"]
+    tls = zenoh_settings.tls
+    assert tls.enable_mtls and (str(tls.root_ca_certificate), str(tls.certificate), str(tls.private_key)) == (
+        "/etc/sge/tls/ca.pem", "/etc/sge/tls/cert.pem", "/etc/sge/tls/key.pem")

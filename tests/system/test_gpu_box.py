@@ -71,8 +71,8 @@ def gpu_env(tls: Path) -> dict[str, str]:
         f"{prefix}ZENOH__MODE": "client", f"{prefix}ZENOH__CONNECT": json.dumps([f"tls/{ROBOT_IP}:{TLS_PORT}"]),
         f"{prefix}ZENOH__LISTEN": "[]", f"{prefix}ZENOH__SHARED_MEMORY": "false",
         f"{prefix}ZENOH__TLS__ROOT_CA_CERTIFICATE": str(tls / "ca.pem"),
-        f"{prefix}ZENOH__TLS__CERTIFICATE": str(tls / "cert.pem"),
-        f"{prefix}ZENOH__TLS__PRIVATE_KEY": str(tls / "key.pem"), f"{prefix}ZENOH__TLS__ENABLE_MTLS": "true",
+        f"{prefix}ZENOH__TLS__CERTIFICATE": str(tls / "segmentation-cert.pem"),
+        f"{prefix}ZENOH__TLS__PRIVATE_KEY": str(tls / "segmentation-key.pem"), f"{prefix}ZENOH__TLS__ENABLE_MTLS": "true",
     })
 
 

@@ -1,5 +1,7 @@
 """sge run's configs and its view of the simulator's pace: the achieved real-time factor, when to give up."""
 
+import argparse
+
 import pytest
 import yaml
 
@@ -92,3 +94,13 @@ def test_recording_and_the_live_view_are_watchers_the_simulators_clock_waits_for
     assert written["sim_bridge"]["lockstep"]["observers"] == ["recorder", "viz"]
     assert written["recorder"]["output"] == str(tmp_path / "run" / RECORDING)
     assert written["viz"]["live_port"] == 9100 and written["sampler"]["debug"] is True  # the utility panels
+
+
+def test_sge_config_reads_dotted_keys_and_yaml_values():
+    from app.config_cli import assignment, merged
+
+    assert merged([assignment("boundary.box=[0, 0, 1]"), assignment("boundary.margin=0.5"), assignment("m=3")]) == \
+        {"boundary": {"box": [0, 0, 1], "margin": 0.5}, "m": 3}
+    for bad in ("m", "=3", "a..b=1", "m=[1,"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            assignment(bad)
