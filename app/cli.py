@@ -19,7 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "config": ("app.config_cli", "change a running service's configuration: sge config SERVICE KEY=VALUE ..."),
     "acl": ("app.access", "write the router's mutual-TLS, default-deny access control: sge acl [--out FILE]"),
     "tsp": ("services.planner.cli", "solve a TSPLIB file with the planner core"),
-    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults, odom, replay"),
+    "bench": ("bench.cli", "benchmarks: codec, sim, sampler, planner, exploration, seg, faults, fuzz, restart, odom, replay"),
 }
 
 

@@ -15,6 +15,8 @@ BENCHMARKS = {
     "manager": "bench.manager",
     "seg": "bench.seg",
     "faults": "bench.faults",
+    "fuzz": "bench.fuzz",
+    "restart": "bench.restart",
     "odom": "bench.odom",
     "replay": "bench.replay",
     "record": "bench.record",

@@ -141,16 +141,26 @@ def note_restarts(run: Run, lines: list[str], now_s: float) -> None:
             k.back_after_s = now_s - k.at_s
 
 
-def outcome(run: Run) -> dict:
-    """What the table shows of one run: its metrics.json and what its services' log says."""
-    lines = log_lines(run.results)
+def metrics_of(results: Path) -> dict:
+    """A run's metrics.json, empty when it wrote none."""
     try:
-        m = json.loads((run.results / "metrics.json").read_text())
+        return json.loads((results / "metrics.json").read_text())
     except (FileNotFoundError, json.JSONDecodeError):
-        m = {}
+        return {}
+
+
+def restarts_of(lines: list[str]) -> dict[str, int]:
+    """How often the launcher restarted each process (crashed, or killed)."""
     restarts: dict[str, int] = {}
     for match in filter(None, map(CRASHED.match, lines)):
         restarts[match[1]] = restarts.get(match[1], 0) + 1
+    return restarts
+
+
+def outcome(run: Run) -> dict:
+    """What the table shows of one run: its metrics.json and what its services' log says."""
+    lines = log_lines(run.results)
+    m, restarts = metrics_of(run.results), restarts_of(lines)
     stopped = [line for line in lines if line.startswith("[sim_bridge]") and "stopped after" in line]
     no_answer = dict(NO_ANSWER.findall(stopped[-1])) if stopped else {}
     waited: dict[str, int] = {}

@@ -101,6 +101,9 @@ class LockstepSettings(_Section):
     # exact: wall clock a service may take over what it is handed (its first frame may compile for
     # seconds); one that takes longer is counted and its messages are lost
     call_timeout_s: float = Field(60.0, gt=0)
+    # wall clock the clock waits for a lock-stepped service that vanished (killed, restarting) to be back,
+    # so that a restart costs wall time, not mission time; then it steps on without it (counted)
+    restart_wait_s: float = Field(30.0, ge=0)
     max_rounds: int = Field(50, ge=2)  # queries per step before it goes on unsettled (counted)
     quiet_s: float = Field(0.2, gt=0)  # wall clock the answers stay alike before the baseline is taken
 

@@ -66,6 +66,14 @@ class Navigator:
             if self.goal is not None and self.goal.msg.goal_id == msg.goal_id:
                 self._finish(now, "failed", "cancelled")
             return
+        if self.goal is not None and self.goal.msg.goal_id == msg.goal_id:
+            # The same goal again (a restarted supervisor announces the one it had sent): drive on to it;
+            # a target that moved is replanned, not a new goal.
+            old = self.goal.msg
+            if (msg.position, msg.yaw, msg.kind) != (old.position, old.yaw, old.kind):
+                self.goal.next_replan = 0.0
+            self.goal.msg = msg
+            return
         if self.goal is not None:
             self._finish(now, "failed", "preempted")
         d = float(np.hypot(msg.position.x - state.x, msg.position.y - state.y))

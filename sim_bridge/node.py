@@ -29,6 +29,9 @@ class SimNode(Node):
         self.started = not config.lockstep.services
         self._baseline: Baseline | None = None  # see _settle
         self._sequence: Sequence | None = None  # see _deliver_all
+        self._gone: dict[str, float] = {}  # lock-stepped service -> bus time it vanished (see _waiting_for_restart)
+        if config.lockstep.services:
+            bus.on_presence(self._on_presence)
         bus.subscribe(NAV_GOAL, self.on_goal)
         bus.subscribe(HAZARDS, self.on_hazards)
         if config.odometry_frame:
@@ -51,7 +54,7 @@ class SimNode(Node):
         self.sim.on_hazards(msg)
 
     def tick(self) -> None:
-        if self.finished or not self._ready():
+        if self.finished or not self._ready() or self._waiting_for_restart():
             return
         with self.timings.stage("step"):
             out = self.sim.step()
@@ -80,6 +83,29 @@ class SimNode(Node):
             self.log.info("clock starts: %s alive (%s order)", ", ".join(self.config.lockstep.services),
                           self.config.lockstep.order)
         return True
+
+    def _on_presence(self, service: str, alive: bool) -> None:
+        if not self.started or service not in self.config.lockstep.services:
+            return
+        if not alive:
+            self._gone.setdefault(service, self.bus.now())
+            self.log.warning("%s vanished at t=%.1f s: the clock waits up to %.0f s for it to be back", service,
+                             self.sim.time, self.config.lockstep.restart_wait_s)
+        elif (since := self._gone.pop(service, None)) is not None:
+            self.log.info("%s is back after %.1f s: the clock goes on", service, self.bus.now() - since)
+
+    def _waiting_for_restart(self) -> bool:
+        """A lock-stepped service vanished: hold the clock until it is back or ``restart_wait_s`` has passed."""
+        now, limit = self.bus.now(), self.config.lockstep.restart_wait_s
+        waiting = [service for service, since in self._gone.items() if now - since < limit]
+        if waiting:
+            self.counters["lockstep.waiting_for_restart"] += 1
+            return True
+        for service in list(self._gone):
+            self.count(f"lockstep.gave_up_waiting.{service}", "%s is not back after %.0f s: stepping without it",
+                       service, limit)
+            del self._gone[service]
+        return False
 
     def _subscriptions(self) -> Sequence | None:
         """Who takes which topic, in the in-memory bus's order (the simulator, then the services as

@@ -49,6 +49,12 @@ class PlannerNode(Node):
         bus.subscribe(EXPLORED, self.on_explored)
         bus.subscribe(TABOO, self.on_taboo)
         bus.subscribe(WAYPOINT_EVENTS, self.on_event)
+        bus.serve(PLAN, lambda: self.last_plan)  # a restarted supervisor's plan: this one, not its saved one
+        # What changed while it was down, or since its file was written: the supervisor's whole sets.
+        for msg in bus.request(TABOO, timeout=0.5):
+            self.on_taboo(msg)
+        for msg in bus.request(EXPLORED, timeout=0.5):
+            self.on_explored(msg)
 
     def on_waypoints(self, msg: ValidatedWaypoints) -> None:
         if len(msg.points) != len(msg.utility):

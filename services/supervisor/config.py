@@ -49,3 +49,4 @@ class SupervisorConfig(ServiceSettings):
     # Restart safety: state is written here (atomically) and loaded at start; None = not persisted.
     state_dir: Path | None = None
     persist_period_s: float = Field(1.0, ge=0)  # s of message time between writes of slow-changing state
+    plan_request_timeout_s: float = Field(1.0, gt=0)  # wall s a resumed mission waits for the planner's plan

@@ -44,6 +44,12 @@ class ExploredRegion:
         fresh = [k for k in np.unique(pack(voxels[ok])).tolist() if k not in keys]
         return self._add(fresh)
 
+    def add_voxels(self, voxels: np.ndarray) -> np.ndarray:
+        """Mark these voxels (k x 3, the journal's); returns the ones not marked before."""
+        voxels = np.asarray(voxels, dtype=np.int32).reshape(-1, 3)
+        keys = self.keys
+        return self._add([k for k in dict.fromkeys(pack(voxels[packable(voxels)]).tolist()) if k not in keys])
+
     def _near(self, points: np.ndarray, robot: np.ndarray) -> np.ndarray:
         """The points (float64) within ``radius``: a float32 squared-distance pass with a margin for its
         rounding, then the exact float64 test on the few that pass (non-finite points never pass)."""

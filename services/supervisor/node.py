@@ -22,7 +22,7 @@ from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
 from services.supervisor.errors import ClockWentBack, StaleGoal, SupervisorError
 from services.supervisor.mission import MissionState
-from services.supervisor.persistence import StateFiles
+from services.supervisor.persistence import ExploredJournal, StateFiles
 from services.supervisor.snapshot import from_state, to_state_parts
 from sge.bus import Bus
 from sge.node import Node
@@ -34,6 +34,7 @@ class SupervisorNode(Node):
     def __init__(self, bus: Bus, config: SupervisorConfig):
         super().__init__(bus, config)
         self.files = None if config.state_dir is None else StateFiles(config.state_dir)
+        self.journal = None if config.state_dir is None else ExploredJournal(config.state_dir)
         self.core = self._load()
         self.resumed = self.mission.goal_counter > 0
         self._last_progress: MissionProgress | None = None
@@ -48,6 +49,9 @@ class SupervisorNode(Node):
         bus.serve(RELOCATION_GRAPH, lambda: self.mission.graph.message(self.mission.now))
         bus.serve(PROGRESS, lambda: self.mission.progress())
         self._announce()
+        if self.resumed:  # the saved plan is up to persist_period_s old: take the planner's
+            for plan in bus.request(PLAN, timeout=self.config.plan_request_timeout_s):
+                self._handle("plan", self._on_plan, plan)
 
     @property
     def mission(self) -> MissionState:
@@ -63,10 +67,17 @@ class SupervisorNode(Node):
             aside = f"moved to {bad.moved_to.name}" if bad.moved_to else "could not be moved aside"
             self.log.warning("rejected state file %s (%s, %s): %s", bad.path, bad.error.reason, aside, bad.error)
         if mission is None:
+            self.journal.clear()  # a new mission
             return Supervisor(self.config, self.counters)
         self.counters["state_restored"] += 1
-        self.log.info("resumed mission: state %s, goal %d, %d taboo regions", mission.state, mission.goal_counter,
-                      len(mission.taboo))
+        try:
+            caught_up = len(mission.explored.add_voxels(self.journal.read()))  # explored after the file was written
+        except OSError as e:
+            caught_up = 0
+            self.log.warning("explored journal %s unreadable, the state file's explored set stands: %s",
+                             self.journal.path, e)
+        self.log.info("resumed mission: state %s, goal %d, %d taboo regions, %d explored voxels (%d from the journal)",
+                      mission.state, mission.goal_counter, len(mission.taboo), len(mission.explored), caught_up)
         return Supervisor(self.config, self.counters, mission)
 
     def _announce(self) -> None:
@@ -81,10 +92,15 @@ class SupervisorNode(Node):
 
     def close(self) -> None:
         self._persist(now=True)
+        if self.journal is not None:
+            self.journal.close()
 
     def reconfigure(self, config: SupervisorConfig) -> None:
         if config.state_dir != (None if self.files is None else self.files.dir):
             self.files = None if config.state_dir is None else StateFiles(config.state_dir)
+            if self.journal is not None:
+                self.journal.close()
+            self.journal = None if config.state_dir is None else ExploredJournal(config.state_dir)
         self.core.reconfigure(config)
         self._flush()
 
@@ -134,6 +150,11 @@ class SupervisorNode(Node):
         if out.taboo_changed:
             self.bus.publish(TABOO, m.taboo.message(m.now))
         for update in out.explored:
+            if self.journal is not None and not update.full:
+                try:
+                    self.journal.append(update.voxels)
+                except OSError as e:
+                    self.count("state_save_failed", "could not append to the explored journal: %s", e, level=logging.ERROR)
             self.bus.publish(EXPLORED, update)
         if out.graph_changed:
             self.bus.publish(RELOCATION_GRAPH, m.graph.message(m.now))

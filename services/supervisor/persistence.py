@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from services.supervisor.errors import CorruptState
 from sge.state_files import move_aside
 
@@ -183,3 +185,42 @@ def save_state(state_dir: Path, state: dict, encoded: dict[str, str] | None = No
 
 def load_state(state_dir: Path) -> dict | None:
     return StateFiles(state_dir).load()
+
+
+JOURNAL_FILE = "supervisor.explored.bin"
+_RECORD = np.dtype("<i4")  # x, y, z voxel indices
+
+
+class ExploredJournal:
+    """Every voxel the mission explored, appended (3 x int32) as it is found, without fsync: a killed
+    process loses none of what its last state file had not saved yet (the file is written at most every
+    ``persist_period_s``). Bounded by the explored set itself (12 bytes a voxel); a torn last record is
+    left out on reading; a new mission clears it."""
+
+    def __init__(self, state_dir: Path):
+        self.path = Path(state_dir) / JOURNAL_FILE
+        self._file = None
+
+    def append(self, voxels: np.ndarray) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "ab")
+        self._file.write(np.ascontiguousarray(voxels, dtype=_RECORD).tobytes())
+        self._file.flush()
+
+    def read(self) -> np.ndarray:
+        try:
+            data = self.path.read_bytes()
+        except FileNotFoundError:
+            return np.zeros((0, 3), dtype=np.int32)
+        n = len(data) // (3 * _RECORD.itemsize)
+        return np.frombuffer(data, dtype=_RECORD, count=3 * n).reshape(n, 3).astype(np.int32)
+
+    def clear(self) -> None:
+        self.close()
+        self.path.unlink(missing_ok=True)
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None

@@ -92,10 +92,11 @@ class Bus(ABC):
         """This endpoint's id as its peers see it (Zenoh's zid, in hex)."""
 
     @abstractmethod
-    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
+    def serve(self, topic: Topic, handler: Callable[[], Message | None], service: str | None = None,
               when_idle: bool = False) -> None:
-        """Answer queries on the topic's key with the handler's current message (state for late joiners);
-        ``when_idle``: only once every message that arrived before the query has been handled."""
+        """Answer queries on the topic's key with the handler's current message (state for late joiners),
+        nothing while it returns None; ``when_idle``: only once every message that arrived before the
+        query has been handled."""
 
     @abstractmethod
     def request(self, topic: Topic, timeout: float = 1.0, service: str | None = None) -> list[Message]: ...

@@ -178,7 +178,7 @@ class MemoryBus(Bus):
     def session_id(self) -> str:
         return f"{id(self):032x}"
 
-    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
+    def serve(self, topic: Topic, handler: Callable[[], Message | None], service: str | None = None,
               when_idle: bool = False) -> None:
         self.hub.serve(self.key(topic, service), handler, self, when_idle)
 
@@ -188,8 +188,7 @@ class MemoryBus(Bus):
             self.hub.drain()  # they answer once nothing is waiting for them
         replies = []
         for key, handler, _owner, _ in servers:
-            msg = self._decode(topic, key, encode(handler()))
-            if msg is not None:
+            if (answer := handler()) is not None and (msg := self._decode(topic, key, encode(answer))) is not None:
                 replies.append(msg)
         return replies
 

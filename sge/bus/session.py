@@ -249,14 +249,18 @@ class ZenohBus(Bus):
 
         self._entities.append(self.session.declare_queryable(key, on_query))
 
-    def serve(self, topic: Topic, handler: Callable[[], Message], service: str | None = None,
+    def serve(self, topic: Topic, handler: Callable[[], Message | None], service: str | None = None,
               when_idle: bool = False) -> None:
         key = self.key(topic, service)
         inbox = self._idle if when_idle else self._fifo
 
+        def answer(query: zenoh.Query) -> None:
+            if (msg := handler()) is not None:
+                query.reply(key, encode(msg))
+
         def on_query(query: zenoh.Query) -> None:
             with self._cv:
-                inbox.append(lambda: query.reply(key, encode(handler())))
+                inbox.append(lambda: answer(query))
                 self._cv.notify()
 
         self._entities.append(self.session.declare_queryable(key, on_query))

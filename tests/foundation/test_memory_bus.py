@@ -141,3 +141,15 @@ def test_a_token_at_a_raw_key_goes_with_its_bus():
     assert set(hub.tokens) == {"@ros2_lv/0/abc/0/0/NN/%/%/node"}
     bus.close()
     assert not hub.tokens
+
+
+def test_a_server_with_nothing_to_say_answers_nothing():
+    from schemas.keys import WAYPOINT_EVENTS
+
+    hub = MemoryHub()
+    server, client = hub.bus(), hub.bus()
+    latest: list = []
+    server.serve(WAYPOINT_EVENTS, lambda: latest[-1] if latest else None)
+    assert client.request(WAYPOINT_EVENTS) == []
+    latest.append(WaypointEvent(waypoint_id=4, outcome="visited", position=Vector3(x=1.0, y=2.0, z=0.0)))
+    assert [e.waypoint_id for e in client.request(WAYPOINT_EVENTS)] == [4]

@@ -8,8 +8,8 @@ import logging
 import numpy as np
 import pytest
 
+from bench.mutations import damaged_copies
 from tests.planner.test_node import Driver, mission_phase_one, snapshot
-from tests.system.mutations import damaged_copies
 
 
 def saved_mission(tmp_path):

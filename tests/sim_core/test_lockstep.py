@@ -1,5 +1,5 @@
 """The lock-stepped simulator (settle order) on the in-memory bus: the clock waits for its services,
-then for each step to settle; a service that goes away is counted and stepped without. (The exact
+then for each step to settle; for a service that goes away it waits a while, then steps on without it. (The exact
 order needs a transport between processes: tests/foundation/test_lockstep.py, tests/system/test_mission.py.)"""
 
 from collections import Counter
@@ -28,9 +28,10 @@ class Follower(Node):
         self.stamps.append(scan.stamp)
 
 
-def lockstepped(tmp_path, services=("follower",)):
+def lockstepped(tmp_path, services=("follower",), restart_wait_s=30.0):
     hub = MemoryHub()
-    config = sim_config(tmp_path, lockstep={"services": list(services), "order": "settle"}, lidar={"columns": 90})
+    config = sim_config(tmp_path, lockstep={"services": list(services), "order": "settle", "restart_wait_s": restart_wait_s},
+                        lidar={"columns": 90})
     sim = SimNode(hub.bus(), config, make_world("box", 0, size=20.0))
     follower_bus = hub.bus()
     return hub, sim, Follower(follower_bus), follower_bus
@@ -46,14 +47,33 @@ def test_the_clock_starts_when_every_lockstepped_service_is_alive(tmp_path):
     assert sim.counters["lockstep.rounds"] >= sim.sim.steps  # at least one query a step
 
 
-def test_a_service_that_vanished_is_counted_and_the_clock_goes_on(tmp_path):
+def test_the_clock_waits_for_a_service_that_vanished_then_steps_on_without_it(tmp_path):
+    hub, sim, follower, bus = lockstepped(tmp_path, restart_wait_s=3.0)
+    bus.declare_alive("follower")
+    hub.run(max_time=1.0)
+    bus.close()
+    before = sim.sim.time
+    hub.run(max_time=3.5)
+    assert sim.sim.time == before and sim.counters["lockstep.waiting_for_restart"] > 0
+    hub.run(max_time=6.0)
+    assert sim.sim.time > before and sim.counters["lockstep.gave_up_waiting.follower"] == 1
+    assert sim.counters["lockstep.no_answer.follower"] > 0
+
+
+def test_a_restart_costs_wall_time_not_mission_time(tmp_path):
     hub, sim, follower, bus = lockstepped(tmp_path)
     bus.declare_alive("follower")
     hub.run(max_time=1.0)
     bus.close()
     before = sim.sim.time
-    hub.run(max_time=2.0)
-    assert sim.sim.time > before and sim.counters["lockstep.no_answer.follower"] > 0
+    hub.run(max_time=5.0)
+    assert sim.sim.time == before  # killed: the clock holds
+    again = hub.bus()
+    restarted = Follower(again)
+    again.declare_alive("follower")
+    hub.run(max_time=7.0)
+    assert sim.sim.time > before and restarted.stamps[0] > before
+    assert "lockstep.gave_up_waiting.follower" not in sim.counters
 
 
 def test_lockstep_changes_nothing_on_the_memory_bus(tmp_path):

@@ -58,6 +58,19 @@ def test_cancel_stops_the_goal(tmp_path, box):
     assert sim.vehicle.state.v == 0.0
 
 
+def test_the_same_goal_again_drives_on_and_another_preempts_it(tmp_path, box):
+    """A restarted supervisor announces the goal it had sent: not a new goal, not a failure."""
+    sim = Simulator(sim_config(tmp_path), box)
+    sim.on_goal(NavGoal(goal_id=3, position=Vector3(x=5.0, y=5.0)))
+    for _ in range(20):
+        sim.step()
+    started = sim.nav.goal.started
+    assert sim.on_goal(NavGoal(header=Header(stamp=sim.time), goal_id=3, position=Vector3(x=5.0, y=5.0))) == []
+    assert sim.nav.goal.started == started
+    out = sim.on_goal(NavGoal(goal_id=4, position=Vector3(x=-5.0, y=5.0)))
+    assert [(m.goal_id, m.state, m.reason) for _, m in out] == [(3, "failed", "preempted"), (4, "active", "")]
+
+
 def test_geometric_planner_drives_into_mud_and_gets_stuck(tmp_path):
     world = make_world("box", 0, size=20.0, mud=(-2.0, -8.0, 2.0, 8.0))
     sim = Simulator(sim_config(tmp_path), world)

@@ -7,9 +7,9 @@ import logging
 import pytest
 from test_supervisor_node import Harness, run_mission_until_restart
 
+from bench.mutations import damaged_copies
 from services.supervisor.persistence import recent_paths, state_path
 from services.supervisor.snapshot import to_state, to_state_parts
-from tests.system.mutations import damaged_copies
 
 
 def saved_mission(tmp_path):

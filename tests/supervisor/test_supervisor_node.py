@@ -225,3 +225,45 @@ def test_a_clean_stop_writes_the_latest_state(tmp_path):
     saved = json.loads(state_path(tmp_path).read_text())
     saved.pop("version")
     assert saved == json.loads(json.dumps(to_state(h.node.mission)))
+
+
+def test_a_killed_supervisor_loses_no_explored_voxel_the_state_file_had_not_saved(tmp_path):
+    h = Harness(state_dir=tmp_path, persist_period_s=1000.0)  # the periodic file: never, in this test
+    h.odom(0.0, 0.0)
+    h.plan([30, 0, 0], ids=[1])  # a decision: written at once
+    for t in range(1, 11):
+        h.odom(float(t), float(t))
+        h.scan(float(t), [[t + 1.0, 0.5, -0.2], [t - 1.0, -0.5, -0.2]])
+    explored = set(h.node.mission.explored.keys)
+    saved = json.loads(state_path(tmp_path).read_text())["explored"]["voxels"]
+    assert len(saved) < len(explored)  # the file lags what was explored
+    h.bus.close()  # killed: no last save
+    h.start(state_dir=tmp_path, persist_period_s=1000.0)
+    assert set(h.node.mission.explored.keys) == explored
+    assert h.got["explored"][-1].full and h.got["explored"][-1].total == len(explored)
+
+
+def test_a_torn_journal_keeps_its_whole_records_and_a_new_mission_clears_it(tmp_path):
+    from services.supervisor.persistence import ExploredJournal
+
+    journal = ExploredJournal(tmp_path)
+    journal.append(np.array([[1, 2, 3], [4, 5, 6]], dtype=np.int32))
+    journal.close()
+    with open(journal.path, "ab") as f:
+        f.write(b"\x01\x02\x03\x04\x05")  # cut short by a kill
+    assert journal.read().tolist() == [[1, 2, 3], [4, 5, 6]]
+    Harness(state_dir=tmp_path)  # no state file: a new mission
+    assert not journal.path.exists()
+
+
+def test_a_resumed_supervisor_takes_the_planners_current_plan_not_its_saved_one(tmp_path):
+    h = Harness(state_dir=tmp_path, persist_period_s=1000.0)
+    h.odom(0.0, 0.0)
+    h.plan([30, 0, 0], [40, 0, 0], ids=[1, 2])  # goal 1 sent: a decision, written with this plan
+    current = Plan(ids=np.array([1, 3]), points=np.array([[30.0, 0, 0], [50.0, 0, 0]]), source_stamps=np.zeros(2))
+    h.send(PLAN, current)  # a new plan, the same goal: not written yet
+    assert json.loads(state_path(tmp_path).read_text())["plan"][1]["waypoint_id"] == 2
+    h.io.serve(PLAN, lambda: current)  # what the planner answers
+    h.bus.close()  # killed
+    h.start(state_dir=tmp_path, persist_period_s=1000.0)
+    assert [t.waypoint_id for t in h.node.mission.plan] == [1, 3]

@@ -75,6 +75,14 @@ def spin(buses: list[ZenohBus], seconds: float) -> None:
             bus.spin(lambda: False, max_seconds=0.05)
 
 
+def spin_until(buses: list[ZenohBus], done, timeout: float = 10.0) -> None:
+    """Until ``done()`` (the controls heard), then half a second more for anything that should not be."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not done():
+        spin(buses, 0.1)
+    spin(buses, 0.5)
+
+
 def goal(goal_id: int) -> NavGoal:
     return NavGoal(goal_id=goal_id, position=Vector3(x=5.0, y=5.0, z=0.0))
 
@@ -105,10 +113,7 @@ def test_only_the_supervisor_puts_goals_and_only_the_operator_configuration(rout
         spin(buses, 0.5)
         supervisor.publish(NAV_GOAL, goal(1))
         operator.publish(CONFIG, ConfigUpdate(service="supervisor", values={"diagnostics_period_s": 2.0}), service="supervisor")
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not (goals and updates):
-            spin(buses, 0.1)
-        spin(buses, 0.5)
+        spin_until(buses, lambda: goals and updates)
     finally:
         for bus in buses:
             bus.close()
@@ -163,10 +168,7 @@ def test_a_session_on_the_loopback_tcp_listener_may_do_nothing(router, tls):
         anonymous.publish(NAV_GOAL, goal(666))
         spin(buses, 0.5)
         supervisor.publish(NAV_GOAL, goal(2))
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and not goals:
-            spin(buses, 0.1)
-        spin(buses, 0.5)
+        spin_until(buses, lambda: goals)
     finally:
         for bus in buses:
             bus.close()

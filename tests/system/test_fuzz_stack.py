@@ -20,12 +20,12 @@ from app import launch_config as topo
 from app.mission.cli import free_port, write_configs
 from app.mission.config import MissionConfig
 from app.services import mission_services
+from bench.mutations import mutate
 from schemas import DecodeError, Diagnostics, decode, encode
 from schemas.keys import CANDIDATES, DIAGNOSTICS, PLAN, TOPICS, Stream
 from sge.bus.session import ZenohBus
 from sge.settings import ZenohSettings
 from tests.foundation.messages import example
-from tests.system.mutations import mutate
 
 pytestmark = pytest.mark.system
 
