@@ -7,10 +7,21 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 
+import numpy as np
 import pytest
 
 from bench.faults import is_process, latest_pids, log_lines
+
+
+def saved_waypoints(path) -> int:
+    """Waypoints in the planner's state file (0 while there is none; it is renamed into place whole)."""
+    try:
+        with np.load(path) as saved:
+            return len(saved["ids"])
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):
+        return 0
 
 
 @pytest.mark.system
@@ -22,9 +33,9 @@ def test_a_planner_killed_mid_mission_restarts_from_its_saved_state(tmp_path):
     try:
         state = results / "state" / "planner" / "planner.npz"
         deadline = time.monotonic() + 60
-        while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
+        while not saved_waypoints(state) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert state.exists(), "the planner saved no state"
+        assert saved_waypoints(state), "the planner saved no waypoints"
         pid = latest_pids(log_lines(results))["planner"]
         assert is_process(pid, "planner", results)
         os.kill(pid, signal.SIGKILL)
