@@ -16,7 +16,6 @@ from pathlib import Path
 import yaml
 
 from app import access, preflight
-from app.services import EXTRAS, ROUTER, SERVICES
 from schemas.keys import CONFIG
 from schemas.system import ConfigUpdate
 from sge.bus.session import TransportError, ZenohBus
@@ -27,7 +26,7 @@ LINGER_S = 0.5  # the update on its way before the session closes
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = preflight.Parser(prog="sge config", description=__doc__.splitlines()[0])
-    p.add_argument("service", choices=sorted(n for n in [*SERVICES, *EXTRAS] if n != ROUTER.name))
+    p.add_argument("service", choices=sorted(access.SERVICE_NAMES))
     p.add_argument("values", nargs="+", metavar="KEY=VALUE", type=assignment)
     p.add_argument("--robot", type=preflight.key_chunk, default="robot")
     p.add_argument("--connect", type=preflight.endpoint, default="tcp/127.0.0.1:7447", help="the router (tcp/ or tls/)")
