@@ -121,6 +121,7 @@ services:
       SGE_SAMPLER_ZENOH__MODE: client
       SGE_SAMPLER_ZENOH__CONNECT: '["tcp/router:7447"]'
       SGE_SAMPLER_ZENOH__LISTEN: "[]"
+      SGE_SAMPLER_STATE_DIR: /var/lib/sge/state/sampler
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "sampler", "--config", "/etc/sge/sampler.yaml"]

@@ -62,17 +62,27 @@ def own_keys(identity: str) -> list[str]:
     """The key expressions this identity may put, declare a queryable on, or answer."""
     out = [t.key("*") for t, who in PUBLISHERS.items() if identity in who]  # a per-service key: any service's
     if identity in SERVICE_NAMES:
-        out += [t.key("*", identity) for t in OWN] + [k.HEALTH.format(robot="*", service=identity)]
+        out += [t.key("*", identity) for t in OWN]
+    out += [cache(key) for key in out]  # a lock-stepped publisher's cache (sge.bus.session) answers there
+    if identity in SERVICE_NAMES:
+        out.append(k.HEALTH.format(robot="*", service=identity))
     return out
+
+
+def cache(key: str) -> str:
+    """Where zenoh-ext's advanced publishers on ``key`` keep their last samples (and say they are there),
+    and where a subscriber that starts late asks for them."""
+    return f"{key}/@adv/**"
 
 
 def rules(ros2_domain: int) -> list[dict]:
     readable = [t.key("*") for t in TOPICS if not t.per_service]
+    caches = [cache(key) for key in readable]  # a restarted subscriber finds the publishers' caches and asks them
     ros2 = [f"{ros2_domain}/**", f"@ros2_lv/{ros2_domain}/**"]
     out = [
-        _rule("receive", ALL_MESSAGES, ["**"], flow="egress"),  # what the router forwards to anyone who may join
-        _rule("read", READ_MESSAGES, ["sge/**"]),
-        _rule("query", ["query"], readable),
+        _rule("receive", ALL_MESSAGES, ["**", cache("**")], flow="egress"),  # what the router forwards to anyone who may join
+        _rule("read", READ_MESSAGES, ["sge/**", *caches]),
+        _rule("query", ["query"], readable + caches),
         _rule("lockstep", ["query"], [k.SYNC.key("*", "*"), k.DELIVER.key("*", "*")]),  # the simulator's clock
         _rule("ros2", ALL_MESSAGES, ros2),
     ]

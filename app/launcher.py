@@ -238,7 +238,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def state_folder(given: Path | None) -> Path:
-    """The planner's and supervisor's state: a new mission's own folder unless one is given to resume."""
+    """The state of the services that keep some (app.services): a new mission's own folder unless one is given to resume."""
     folder = given or Path("results/launch") / datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ") / "state"
     preflight.check_writable(folder, "--state")
     return folder

@@ -70,7 +70,7 @@ SERVICES: dict[str, ServiceSpec] = {
                  virtual_time=_frozen({"real_time_factor": 1.0})),
         _service("odometry", "services.odometry", "OdometryConfig", "OdometryNode", planners=ALL_PLANNERS),
         _service("segmentation", "services.segmentation", "SegmentationConfig", "SegmentationNode", planners=SGE_PLANNERS),
-        _service("sampler", "services.sampler", "SamplerConfig", "SamplerNode", planners=SGE_PLANNERS),
+        _service("sampler", "services.sampler", "SamplerConfig", "SamplerNode", planners=SGE_PLANNERS, keeps_state=True),
         _service("validator", "services.validator", "ValidatorConfig", "ValidatorNode", planners=SGE_PLANNERS),
         _service("planner", "services.planner", "PlannerConfig", "PlannerNode", planners=SGE_PLANNERS,
                  keeps_state=True, stepped=DETERMINISTIC_SOLVER),

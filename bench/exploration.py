@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from app.mission.config import MissionConfig
+from app.preflight import natural
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
 TABLE1_PLANNERS = ("sge", "sge_uniform", "frontier")
@@ -54,6 +55,13 @@ def _run_over_zenoh(mission: MissionConfig) -> dict:
 def _busy(stop) -> None:
     while not stop.is_set():
         pass
+
+
+def seed_count(text: str) -> int:
+    count = natural(text)
+    if count < 1:
+        raise argparse.ArgumentTypeError("is how many seeds (0, 1, ...) to run: at least 1")
+    return count
 
 
 def jobs_for(tables: list[str], worlds, seeds: int, budget: float, out: Path, profile: str = "fast",
@@ -190,7 +198,7 @@ def tables_markdown(results: list[dict], command: str) -> str:
 def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="sge bench exploration")
     p.add_argument("--worlds", nargs="+", default=list(WORLDS))
-    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--seeds", type=seed_count, default=5, help="how many seeds, from 0 (default 5)")
     p.add_argument("--budget", type=float, default=1800.0, help="sim seconds per run (Table III uses 1200)")
     p.add_argument("--tables", nargs="+", default=["I", "II", "III"])
     p.add_argument("--jobs", type=int, help="missions at once (default: 2 in memory, 1 over Zenoh)")

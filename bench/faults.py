@@ -22,8 +22,8 @@ from pathlib import Path
 
 from app.services import ROUTER, mission_services
 
-# exact survives a kill: a call to a dead service comes back at once unanswered (its messages lost,
-# counted); a restarted one waits call_timeout_s / 4 (15 s) for each message sent before it subscribed.
+# exact survives a kill: a call to a dead service comes back at once unanswered, and the step waits
+# for it to be back and hands it the same messages again (from the publishers' caches).
 DEFAULT_LOCKSTEP = "exact"
 STARTED = re.compile(r"^\[launch\] started (\S+) \(pid (\d+)\)")
 CRASHED = re.compile(r"^\[launch\] (\S+) crashed")
@@ -186,7 +186,7 @@ def _num(value, fmt: str) -> str:
 def table(args: argparse.Namespace, runs: list[Run]) -> str:
     rows = [(r.label, outcome(r)) for r in runs]
     head = ["run", "rc", "end", "sim s", "wall s", "coverage %", "explored m³", "taboo", "visited", "failed goals",
-            "restarts seen", "steps a service missed", "messages waited for in vain", "planner restored", "supervisor resumed"]
+            "restarts seen", "unanswered calls", "messages waited for in vain", "planner restored", "supervisor resumed"]
     out = [f"# sge bench faults: {args.world} seed {args.seed}, budget {args.budget:.0f} s sim, rtf {args.rtf:g}, "
            f"--lockstep {args.lockstep}", "",
            "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -206,9 +206,10 @@ def table(args: argparse.Namespace, runs: list[Run]) -> str:
     if faults.missed:
         out += ["", "not killed (not running at its turn, or the mission had ended): " + ", ".join(faults.missed)]
     out += ["", "sim_bridge is not killed: it keeps no state, so a restarted simulator is a new world at t = 0."]
-    out += ["steps a service missed: the simulator's lockstep.no_answer.<service> counter (a call to it that came "
-            "back unanswered, its messages lost); messages waited for in vain: a sequenced service's "
-            "dropped.never_arrived counters (handed a message it never got, it waits call_timeout_s / 4 for it)."]
+    out += ["unanswered calls: the simulator's lockstep.no_answer.<service> counter (a call to it that came "
+            "back unanswered: the step waited for it to be back and handed it the same messages again); messages "
+            "waited for in vain: a sequenced service's dropped.never_arrived counters (handed a message it never "
+            "got, not even from the publisher's cache, it waits call_timeout_s / 4 for it)."]
     return "\n".join(out) + "\n"
 
 

@@ -24,3 +24,15 @@ def move_aside(path: Path) -> Path | None:
     except OSError:
         return None
     return aside
+
+
+def replace_file(path: Path, text: str, fsync: bool = True) -> None:
+    """Write ``text`` beside ``path`` and rename it over ``path``: a crash mid-write leaves the old file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as f:
+        f.write(text)
+        if fsync:
+            f.flush()
+            os.fsync(f.fileno())
+    os.replace(tmp, path)

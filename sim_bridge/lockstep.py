@@ -19,7 +19,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 Item = tuple[str, int]  # (topic path, the publisher's sequence number on it)
-Dispatch = Callable[[str, list[Item]], list[Item]]  # (service, items to handle) -> what it published
+Dispatch = Callable[[str, list[Item]], list[Item] | None]  # (service, items) -> what it published; None: down
 
 
 class Sequence:
@@ -44,16 +44,25 @@ class Sequence:
                     self._fifo.append((service, path, None))
                 self._latest[(service, path)] = seq
 
+    @property
+    def pending(self) -> bool:
+        return bool(self._fifo)
+
     def run(self, dispatch: Dispatch) -> None:
         """Deliver until nothing is waiting; consecutive entries for one service go in one dispatch
-        (what it publishes joins the end of the FIFO, so they are handled as one by one)."""
+        (what it publishes joins the end of the FIFO, so they are handled as one by one). A service
+        that is down stops the run with its entries back in front (``pending``): ``run`` again once it is back."""
         while self._fifo:
             service, items = self._fifo[0][0], []
             while self._fifo and self._fifo[0][0] == service:
                 _, path, seq = self._fifo.popleft()
                 items.append((path, self._latest.pop((service, path)) if seq is None else seq))
+            published = dispatch(service, items)
+            if published is None:
+                self._fifo.extendleft((service, path, seq) for path, seq in reversed(items))
+                return
             self.delivered += len(items)
-            self.published(dispatch(service, items))
+            self.published(published)
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ class SimNode(Node):
         self._baseline: Baseline | None = None  # see _settle
         self._sequence: Sequence | None = None  # see _deliver_all
         self._gone: dict[str, float] = {}  # lock-stepped service -> bus time it vanished (see _waiting_for_restart)
+        self._given_up: set[str] = set()  # vanished and not back in time: what is sent to it is lost
         if config.lockstep.services:
             bus.on_presence(self._on_presence)
         bus.subscribe(NAV_GOAL, self.on_goal)
@@ -55,6 +56,10 @@ class SimNode(Node):
 
     def tick(self) -> None:
         if self.finished or not self._ready() or self._waiting_for_restart():
+            return
+        if self._sequence and self._sequence.pending:  # a step a service left unfinished: it is back
+            with self.timings.stage("lockstep"):
+                self._deliver_all()
             return
         with self.timings.stage("step"):
             out = self.sim.step()
@@ -91,8 +96,11 @@ class SimNode(Node):
             self._gone.setdefault(service, self.bus.now())
             self.log.warning("%s vanished at t=%.1f s: the clock waits up to %.0f s for it to be back", service,
                              self.sim.time, self.config.lockstep.restart_wait_s)
-        elif (since := self._gone.pop(service, None)) is not None:
-            self.log.info("%s is back after %.1f s: the clock goes on", service, self.bus.now() - since)
+        elif service in self._gone:
+            self.log.info("%s is back after %.1f s: the clock goes on", service, self.bus.now() - self._gone.pop(service))
+        elif service in self._given_up:
+            self._given_up.discard(service)
+            self.log.info("%s is back: what is sent to it is delivered again", service)
 
     def _waiting_for_restart(self) -> bool:
         """A lock-stepped service vanished: hold the clock until it is back or ``restart_wait_s`` has passed."""
@@ -105,6 +113,7 @@ class SimNode(Node):
             self.count(f"lockstep.gave_up_waiting.{service}", "%s is not back after %.0f s: stepping without it",
                        service, limit)
             del self._gone[service]
+            self._given_up.add(service)
         return False
 
     def _subscriptions(self) -> Sequence | None:
@@ -140,11 +149,15 @@ class SimNode(Node):
             self.bus.handle_held(items, wait_s)
             return self.bus.published_since()
         reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=wait_s), service, lockstep.call_timeout_s)
-        if reply is None:
-            self.count(f"lockstep.no_answer.{service}", "%s did not answer (it is down, or took over %.1f s): "
-                       "its messages are lost", service, lockstep.call_timeout_s)
+        if reply is not None:
+            return reply.items
+        if service in self._given_up:
+            self.count(f"lockstep.lost.{service}", "%s is still not back: its messages are lost", service)
             return []
-        return reply.items
+        self.count(f"lockstep.no_answer.{service}", "%s did not answer (it is down, or took over %.1f s): the step "
+                   "waits up to %.0f s for it to be back", service, lockstep.call_timeout_s, lockstep.restart_wait_s)
+        self._gone.setdefault(service, self.bus.now())
+        return None
 
     def _settle(self) -> None:
         """Ask until every lock-stepped service holds this step's clock and every message sent since

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app import preflight
+from app import access, preflight
 from app.launch_config import NATIVE_CONFIG_DIR, NATIVE_ROUTER_LISTEN, REPO
 from services.recorder.config import RecorderConfig, VizConfig
 from services.recorder.node import RecorderNode, VizNode
@@ -16,6 +16,7 @@ def common(p: argparse.ArgumentParser, service: str) -> None:
     p.add_argument("--keys", default="**", help="key expression under sge/<robot>/ (default: everything)")
     p.add_argument("--connect", type=preflight.endpoint, default=NATIVE_ROUTER_LISTEN,
                    help=f"the mission's Zenoh router (default {NATIVE_ROUTER_LISTEN}, sge launch's; sge run prints its own)")
+    p.add_argument("--tls", type=Path, metavar="DIR", help=f"join over mutual TLS as {service} (make certs; --connect tls/…)")
     p.add_argument("--robot", type=preflight.key_chunk, default="robot")
     p.add_argument("--config", type=Path, default=REPO / NATIVE_CONFIG_DIR / f"{service}.yaml")
     p.add_argument("--max-seconds", type=preflight.positive, help="stop after this many seconds")
@@ -25,8 +26,10 @@ def service_argv(args: argparse.Namespace) -> list[str]:
     return ["--config", str(args.config)] + (["--max-seconds", str(args.max_seconds)] if args.max_seconds else [])
 
 
-def bus_values(args: argparse.Namespace) -> dict:
-    return {"robot": args.robot, "keys": args.keys, "zenoh": {"connect": [args.connect]}}
+def bus_values(args: argparse.Namespace, service: str) -> dict:
+    zenoh = access.client_settings(service, args.tls, args.connect).model_dump(mode="json") if args.tls \
+        else {"connect": [args.connect]}
+    return {"robot": args.robot, "keys": args.keys, "zenoh": zenoh}
 
 
 def record(argv: list[str]) -> int:
@@ -36,7 +39,7 @@ def record(argv: list[str]) -> int:
     p.add_argument("--live-port", type=int, help="also serve the live view on this port")
     common(p, "recorder")
     args = p.parse_args(argv)
-    values = bus_values(args) | {"output": args.output, "foxglove": not args.no_foxglove, "live_port": args.live_port}
+    values = bus_values(args, "recorder") | {"output": args.output, "foxglove": not args.no_foxglove, "live_port": args.live_port}
     return run_service("recorder", RecorderConfig, RecorderNode, service_argv(args), values)
 
 
@@ -46,5 +49,5 @@ def viz(argv: list[str]) -> int:
     p.add_argument("--host", default="127.0.0.1", help="address to serve on (0.0.0.0: every interface)")
     common(p, "viz")
     args = p.parse_args(argv)
-    values = bus_values(args) | {"live_port": args.port, "live_host": args.host}
+    values = bus_values(args, "viz") | {"live_port": args.port, "live_host": args.host}
     return run_service("viz", VizConfig, VizNode, service_argv(args), values)

@@ -1,3 +1,4 @@
+from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -74,6 +75,7 @@ class SamplerConfig(ServiceSettings):
     mode: Literal["utility", "uniform"] = "utility"  # uniform: every traversable pixel with valid depth
     replace: bool = False  # False: m distinct pixels (sequential sampling without replacement)
     seed: int = 0
+    state_dir: Path | None = None  # where the RNG's state is kept (sge run gives one): None, not kept
     min_depth: float | None = Field(default=None, ge=0)  # m; None: the camera's depth_min
     max_depth: float | None = Field(default=None, gt=0)  # m; None: the camera's depth_max
 

@@ -21,9 +21,11 @@ from services.sampler.core import Sampler, SamplerError, Selection, warm_up
 from services.sampler.hazards import one_per_cell
 from services.sampler.panels import figure3
 from services.sampler.projection import pixels_to_world
+from services.sampler.state import STATE_FILE, load_rng, save_rng
 from sge.bus import Bus
 from sge.node import Node
 from sge.pose_buffer import PoseBuffer, StalePose
+from sge.state_files import CorruptState, move_aside
 
 
 @dataclass
@@ -42,6 +44,7 @@ class SamplerNode(Node):
         super().__init__(bus, config)
         warm_up(config)  # compile or load the kernels now, not on the first frame
         self.sampler = Sampler(config)
+        self.frames = self._restore()  # frames drawn for this mission, by this sampler and those before it
         self.poses = PoseBuffer(config.pose_buffer)
         self.camera: CameraInfo | None = None
         self.labels: deque[LabelImage] = deque()
@@ -53,6 +56,32 @@ class SamplerNode(Node):
         bus.subscribe(ODOM, self.on_odom)
         bus.subscribe(LABELS, self.on_labels)
         bus.subscribe(DEPTH, self.on_depth)
+
+    def _restore(self) -> int:
+        """The RNG where a sampler before this one left it; a file that does not restore is moved aside."""
+        if self.config.state_dir is None:
+            return 0
+        try:
+            frames = load_rng(self.sampler.rng, self.config.seed, self.config.state_dir)
+        except CorruptState as e:
+            self.counters[f"state_rejected.{e.reason}"] += 1
+            aside = move_aside(self.config.state_dir / STATE_FILE)
+            self.log.warning("drawing from the seed: rejected state file (%s, %s): %s", e.reason,
+                             f"moved to {aside.name}" if aside else "could not be moved aside", e)
+            return 0
+        if frames is not None:
+            self.counters["state_restored"] += 1
+            self.log.info("restored the RNG after %d frames from %s", frames, self.config.state_dir / STATE_FILE)
+        return frames or 0
+
+    def _save(self) -> None:
+        self.frames += 1
+        if self.config.state_dir is None:
+            return
+        try:
+            save_rng(self.sampler.rng, self.config.seed, self.frames, self.config.state_dir)
+        except OSError as e:
+            self.count("state_save_failed", "could not save the RNG's state: %s", e)
 
     def reconfigure(self, config: SamplerConfig) -> None:
         self.sampler.reconfigure(config)
@@ -108,6 +137,8 @@ class SamplerNode(Node):
         except SamplerError as e:
             self._drop(e.reason, labels.stamp, str(e))
             return
+        finally:
+            self._save()
         self._note_inputs(selection, labels)
         header = Header(stamp=labels.stamp, frame_id="world", seq=labels.header.seq)
         if self.config.debug:

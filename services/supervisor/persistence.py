@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from services.supervisor.errors import CorruptState
-from sge.state_files import move_aside
+from sge.state_files import move_aside, replace_file
 
 STATE_FILE = "supervisor.json"
 RECENT_FILES = ("supervisor.recent.0.json", "supervisor.recent.1.json")
@@ -62,16 +62,6 @@ def decode_state(text: str) -> dict:
 
 def digest(text: str | None) -> str | None:
     return None if text is None else hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
-
-
-def write_durably(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def write_fresh(path: Path, text: str) -> None:
@@ -120,7 +110,7 @@ class StateFiles:
     def save(self, state: dict, encoded: dict[str, str] | None = None, durable: bool = True) -> None:
         if durable:
             text = encode_state(state, encoded)
-            write_durably(state_path(self.dir), text)
+            replace_file(state_path(self.dir), text)
             self.base = digest(text)
         else:
             self.seq += 1

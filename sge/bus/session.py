@@ -5,7 +5,9 @@ sample per subscription (a ring of one, latest wins) and are published with cong
 control streams are a FIFO drained in order and published with BLOCK, so goals, plans and taboo
 updates are never lost. Every publication carries its sequence number on its topic from this bus
 (an attachment), by which a sequencing simulator names it: a bus that ``hold``s keeps what arrives
-until ``handle_held`` is told which messages to handle, in which order.
+until ``handle_held`` is told which messages to handle, in which order. Such a bus publishes through
+zenoh-ext's advanced publishers, each keeping its last samples, and subscribes with their history: a
+service restarted mid-mission still gets what was sent to it before it had subscribed.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
+from zenoh import ext as zenoh_ext
 from zenoh import shm
 
 from schemas import Message, encode
@@ -32,6 +35,7 @@ from sge.settings import ZenohSettings
 
 TransportError = zenoh.ZError  # what opening a session or a query raises
 _SEQ = struct.Struct("<Q")  # a publication's attachment: its sequence number on its topic, from this bus
+_CACHED = {Stream.SENSOR: 1, Stream.CONTROL: 16}  # samples a held bus's publisher keeps (more than a step sends)
 log = logging.getLogger("sge.bus")
 
 
@@ -44,6 +48,7 @@ def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
         config.insert_json5("listen/endpoints", json.dumps(settings.listen))
     config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
     config.insert_json5("transport/shared_memory/enabled", json.dumps(settings.shared_memory))
+    config.insert_json5("timestamping/enabled", "true")  # an advanced publisher's cache needs timestamps
     tls = settings.tls
     if tls.root_ca_certificate:
         config.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(str(tls.root_ca_certificate)))
@@ -108,6 +113,9 @@ class ZenohBus(Bus):
         self._held: dict[str, dict[int, tuple[_Subscription, str, bytes]]] | None = None  # see hold()
         self._exempt: frozenset[str] = frozenset()
         self._published: list[tuple[str, int]] = []
+        # A restarted publisher's numbers continue past its predecessor's, so a subscriber never takes
+        # a sample of the old one for a new one: they count from the microsecond the bus opened.
+        self._seq_base = time.time_ns() // 1000
 
     def _post(self, work: Callable[[], None]) -> None:
         with self._cv:
@@ -118,12 +126,18 @@ class ZenohBus(Bus):
         key = self.key(topic, service)
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self._publishers[key] = self.session.declare_publisher(key, **_QOS[topic.stream])
-        seq = self.counters[f"published.{topic.path}"] + 1
-        pub.put(encode_into(msg, self._buffer), attachment=_SEQ.pack(seq))
-        self.counters[f"published.{topic.path}"] = seq
+            pub = self._publishers[key] = self._declare_publisher(key, topic.stream)
+        count = self.counters[f"published.{topic.path}"] + 1
+        pub.put(encode_into(msg, self._buffer), attachment=_SEQ.pack(self._seq_base + count))
+        self.counters[f"published.{topic.path}"] = count
         if self._held is not None:
-            self._published.append((topic.path, seq))
+            self._published.append((topic.path, self._seq_base + count))
+
+    def _declare_publisher(self, key: str, stream: Stream):
+        if self._held is None:
+            return self.session.declare_publisher(key, **_QOS[stream])
+        cache = zenoh_ext.CacheConfig(_CACHED[stream])
+        return zenoh_ext.declare_advanced_publisher(self.session, key, cache=cache, publisher_detection=True, **_QOS[stream])
 
     def _buffer(self, size: int) -> bytearray | shm.ZShmMut:
         """Where a message of ``size`` bytes is encoded: SHM when large and available, else plain bytes."""
@@ -166,7 +180,12 @@ class ZenohBus(Bus):
                 self._cv.notify()
 
         sub.deliver = deliver
-        self._entities.append(self.session.declare_subscriber(self.key(topic, service), on_sample))
+        key = self.key(topic, service)
+        if self._held is not None and topic.path not in self._exempt:
+            history = zenoh_ext.HistoryConfig(detect_late_publishers=True)
+            self._entities.append(zenoh_ext.declare_advanced_subscriber(self.session, key, on_sample, history=history))
+        else:
+            self._entities.append(self.session.declare_subscriber(key, on_sample))
 
     def subscribe_raw(self, pattern: str, handler: RawHandler) -> None:
         def on_sample(sample: zenoh.Sample) -> None:

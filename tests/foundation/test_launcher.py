@@ -133,10 +133,11 @@ def test_natively_the_services_join_the_router_the_launcher_starts():
 
 
 def test_services_that_keep_state_get_the_missions_state_folder(tmp_path):
-    specs = {s.name: s for s in topology(["planner", "supervisor", "sampler"], state_root=tmp_path / "state")}
+    specs = {s.name: s for s in topology(["planner", "supervisor", "sampler", "validator"], state_root=tmp_path / "state")}
     assert specs["planner"].env["SGE_PLANNER_STATE_DIR"] == f"{tmp_path}/state/planner"
     assert specs["supervisor"].env["SGE_SUPERVISOR_STATE_DIR"] == f"{tmp_path}/state/supervisor"
-    assert not any(k.endswith("_STATE_DIR") for k in specs["sampler"].env)
+    assert specs["sampler"].env["SGE_SAMPLER_STATE_DIR"] == f"{tmp_path}/state/sampler"  # its RNG
+    assert not any(k.endswith("_STATE_DIR") for k in specs["validator"].env)
 
 
 def test_each_launch_is_a_new_mission_unless_a_state_folder_is_given(tmp_path, monkeypatch):

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from schemas import Header, SimClock, encode
-from schemas.keys import CLOCK, TOPICS
+from schemas import Header, NavGoal, SimClock, Vector3, encode
+from schemas.keys import CLOCK, NAV_GOAL, TOPICS
 from sge.bus.session import ZenohBus
 from sge.settings import ZenohSettings
 
@@ -48,18 +48,47 @@ def test_a_holding_bus_handles_only_what_it_is_told_by_sequence_number():
     got: list[float] = []
     try:
         held.hold()
+        sender.hold()
         held.subscribe(CLOCK, lambda msg: got.append(msg.stamp))
         time.sleep(1.0)  # the subscription reaches the sender
         for stamp in (1.0, 2.0, 3.0):
             sender.publish(CLOCK, SimClock(header=Header(stamp=stamp)))
+        numbers = [seq for _, seq in sender.published_since()]
         sender.session.put(CLOCK.key("robot"), encode(SimClock()))  # no sequence number: cannot be named
         held.spin(lambda: False, max_seconds=0.5)
         assert got == []  # nothing is handled until the simulator says
-        held.handle_held([(CLOCK.path, 2)], wait_s=5.0)
+        held.handle_held([(CLOCK.path, numbers[1])], wait_s=5.0)
         assert got == [2.0] and held.counters[f"overwritten.{CLOCK.path}"] == 1  # the older one is dropped
-        held.handle_held([(CLOCK.path, 9)], wait_s=0.2)  # never sent
+        held.handle_held([(CLOCK.path, numbers[-1] + 6)], wait_s=0.2)  # never sent
         assert got == [2.0] and held.counters[f"dropped.never_arrived.{CLOCK.path}"] == 1
         assert held.counters[f"dropped.unsequenced.{CLOCK.path}"] == 1
     finally:
         held.close()
+        sender.close()
+
+
+@pytest.mark.integration
+def test_a_restarted_holding_bus_gets_what_was_sent_before_it_subscribed_and_new_numbers_follow_old(router):
+    peer = ZenohSettings(mode="peer", connect=[f"tcp/127.0.0.1:{router}"])  # as in sge run: through a router
+    sender = ZenohBus("robot", peer)
+    try:
+        sender.hold()
+        for goal_id in (1, 2, 3):  # sent while no one subscribes: a service that is down, say
+            sender.publish(NAV_GOAL, NavGoal(goal_id=goal_id, position=Vector3()))
+        sender.publish(CLOCK, SimClock(header=Header(stamp=7.0)))
+        numbers = [seq for _, seq in sender.published_since()]
+        for _ in range(5):  # each subscribes at once after opening, before it knows the router's routes
+            late, got = ZenohBus("robot", peer), []
+            late.hold()
+            late.subscribe(CLOCK, lambda msg, got=got: got.append(msg.header.stamp))
+            late.subscribe(NAV_GOAL, lambda msg, got=got: got.append(msg.goal_id))
+            late.handle_held([(NAV_GOAL.path, n) for n in numbers[1:3]] + [(CLOCK.path, numbers[3])], wait_s=5.0)
+            late.close()
+            assert got == [2, 3, 7.0]  # from the publishers' caches
+        successor = ZenohBus("robot", peer)
+        successor.hold()
+        successor.publish(NAV_GOAL, NavGoal(goal_id=4, position=Vector3()))
+        assert successor.published_since()[0][1] > numbers[-1]
+        successor.close()
+    finally:
         sender.close()

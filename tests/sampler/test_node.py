@@ -255,3 +255,36 @@ def test_labels_older_than_the_newest_depth_image_are_dropped_as_stale():
     rig.send(DEPTH, DepthImage(header=Header(stamp=5.2), data=np.full((H, W), 5.0, np.float32)))
     rig.send(LABELS, LabelImage(header=Header(stamp=5.2), data=halves(), classes=list(CLASSES)))  # in time
     assert rig.counters["dropped.stale_labels"] == 1
+
+
+def test_a_restarted_sampler_draws_what_the_one_it_replaces_would_have(tmp_path):
+    undisturbed = Rig(m=5)
+    for stamp in (1.0, 2.0, 3.0):
+        undisturbed.frame(stamp)
+    first = Rig(m=5, state_dir=tmp_path)
+    first.frame(1.0)
+    first.frame(2.0)
+    restarted = Rig(m=5, state_dir=tmp_path)  # as after kill -9: nothing but the state file carried over
+    restarted.frame(3.0)
+    assert restarted.counters["state_restored"] == 1 and restarted.node.frames == 3
+    assert np.array_equal(restarted.candidates[-1].pixels, undisturbed.candidates[-1].pixels)
+    fresh = Rig(m=5, state_dir=tmp_path / "other", seed=0)
+    fresh.frame(3.0)
+    assert not np.array_equal(fresh.candidates[-1].pixels, undisturbed.candidates[-1].pixels)  # the seed's first draw
+
+
+@pytest.mark.parametrize("text", ["{", '{"version": 1}', '{"version": 1, "seed": 0, "frames": 2, "rng": {"x": 1}}',
+                                  '{"version": 1, "seed": 0, "frames": -1, "rng": {}}', "[]", '{"version": 9}'])
+def test_a_sampler_state_that_does_not_restore_is_moved_aside_and_the_seed_drawn_from(tmp_path, text):
+    (tmp_path / "sampler.rng.json").write_text(text)
+    rig = Rig(m=5, state_dir=tmp_path)
+    assert sum(n for k, n in rig.counters.items() if k.startswith("state_rejected.")) == 1
+    assert [p.name.split(".bad-")[0] for p in tmp_path.iterdir() if ".bad-" in p.name] == ["sampler.rng.json"]
+    rig.frame(1.0)
+    assert len(rig.candidates) == 1 and (tmp_path / "sampler.rng.json").exists()
+
+
+def test_a_sampler_state_of_another_seed_is_not_taken(tmp_path):
+    Rig(m=5, state_dir=tmp_path, seed=1).frame(1.0)
+    rig = Rig(m=5, state_dir=tmp_path, seed=0)
+    assert rig.counters["state_restored"] == 0 and rig.node.frames == 0

@@ -39,3 +39,21 @@ def test_what_a_service_publishes_joins_the_end_and_a_run_goes_in_one_dispatch()
     seq.run(dispatch)
     assert log == [("seg", [("rgb", 1), ("depth", 1)]), ("sampler", [("depth", 1), ("labels", 1)])]
     assert seq.delivered == 4
+
+
+def test_a_service_that_is_down_stops_the_run_and_takes_the_same_entries_when_back():
+    seq = Sequence({"plan": ["supervisor", "monitor"], "goal": ["sim"]}, sensor_paths=[])
+    seq.published([("plan", 1), ("plan", 2)])
+    log, answer = record({("supervisor", ("plan", 1)): [("goal", 7)]})
+    down = True
+
+    def dispatch(service, items):
+        return None if down and service == "supervisor" else answer(service, items)
+
+    seq.run(dispatch)
+    assert seq.pending and log == []
+    down = False
+    seq.run(dispatch)
+    assert not seq.pending
+    assert log == [("supervisor", [("plan", 1)]), ("monitor", [("plan", 1)]), ("supervisor", [("plan", 2)]),
+                   ("monitor", [("plan", 2)]), ("sim", [("goal", 7)])]

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from app import access
+from app.bridges.recording import Report, read_recording
 from app.mission.cli import free_port
 from schemas.exploration import NavGoal
 from schemas.geometry import Vector3
@@ -217,3 +218,23 @@ def test_a_whole_mission_runs_under_the_access_control_with_nothing_refused(tls,
     assert "refused:" not in log and "refused a TLS session" not in log, log[-3000:]
     metrics = json.loads((results / "metrics.json").read_text())
     assert metrics["coverage"] > 50 and metrics["visited"] > 5, metrics
+
+
+def test_sge_record_joins_as_the_recorder_and_records_the_supervisors_goals(router, tls, tmp_path):
+    endpoint, _, _ = router
+    out = tmp_path / "goals.mcap"
+    recorder = subprocess.Popen([sys.executable, "-m", "app.cli", "record", str(out), "--tls", str(tls), "--connect",
+                                 endpoint, "--max-seconds", "15"], cwd=REPO, stderr=subprocess.PIPE, text=True)
+    supervisor = bus_as("supervisor", tls, endpoint)
+    try:
+        deadline = time.monotonic() + 30
+        while "recorder" not in supervisor.alive(timeout=0.5):
+            assert recorder.poll() is None and time.monotonic() < deadline, recorder.stderr.read()[-3000:]
+        time.sleep(1.0)  # its subscription reaches the router
+        for goal_id in (1, 2, 3):
+            supervisor.publish(NAV_GOAL, goal(goal_id))
+        assert recorder.wait(timeout=60) == 0, recorder.stderr.read()[-3000:]
+    finally:
+        supervisor.close()
+    recorded = [r.msg.goal_id for r in read_recording(out, Report()) if r.topic is NAV_GOAL]
+    assert recorded == [1, 2, 3]

@@ -1,4 +1,5 @@
-"""A mission survives ``kill -9`` of its planner: the launcher restarts it and it resumes from its state."""
+"""A mission survives ``kill -9``: the launcher restarts the service, it resumes from its state, and a
+lock-stepped mission then drives the path it would have driven undisturbed."""
 
 import json
 import os
@@ -49,3 +50,49 @@ def test_a_planner_killed_mid_mission_restarts_from_its_saved_state(tmp_path):
     assert "[launch] planner crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
     restored = [m for m in map(re.compile(r"^\[planner\] .*restored (\d+) waypoints").match, lines) if m]
     assert restored and int(restored[-1][1]) > 0
+
+
+def sampler_frames(results) -> int:
+    """Frames the sampler has drawn for, by its state file (0 while there is none)."""
+    try:
+        return json.loads((results / "state" / "sampler" / "sampler.rng.json").read_text())["frames"]
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
+def box_mission(results, kills=()) -> list[str]:
+    """``sge run`` on box for 40 s; each (service, ready) of ``kills``: SIGKILL the service once
+    ``ready(results)``, in turn. The services' log."""
+    argv = [sys.executable, "-m", "app.cli", "run", "--world", "box", "--budget", "40", "--results", str(results)]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    pending, deadline = list(kills), time.monotonic() + 150
+    try:
+        while proc.poll() is None and time.monotonic() < deadline:
+            if pending and pending[0][1](results):
+                name = pending.pop(0)[0]
+                pid = latest_pids(log_lines(results))[name]
+                assert is_process(pid, name, results)
+                os.kill(pid, signal.SIGKILL)
+            time.sleep(0.1)
+        _, stderr = proc.communicate(timeout=max(deadline - time.monotonic(), 1))
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and not pending, stderr[-2000:]
+    return log_lines(results)
+
+
+@pytest.mark.system
+@pytest.mark.timeout(330)
+def test_a_lock_stepped_mission_with_its_sampler_and_planner_killed_drives_the_undisturbed_path(tmp_path):
+    box_mission(tmp_path / "clean")
+    lines = box_mission(tmp_path / "faults", [
+        ("sampler", lambda results: sampler_frames(results) >= 40),
+        ("planner", lambda results: sampler_frames(results) >= 100
+         and saved_waypoints(results / "state" / "planner" / "planner.npz") > 0),
+    ])
+    assert "[launch] sampler crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
+    assert "[launch] planner crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
+    assert any(line.startswith("[sampler]") and "restored the RNG" in line for line in lines)
+    path = [(tmp_path / run / "sim" / "trajectory.csv").read_text() for run in ("clean", "faults")]
+    assert path[0] == path[1]  # every step of the robot, as undisturbed
