@@ -43,22 +43,33 @@ class Kill:
 
 
 @dataclass
-class Run:
+class Mission:
+    """One ``sge run`` of a benchmark: where its results are, its exit status and wall time."""
+
     label: str
     results: Path
     rc: int = 0
     wall_s: float = 0.0
+
+
+@dataclass
+class Run(Mission):
     active_s: float = 0.0  # wall seconds from the clock's start to the end
     kills: list[Kill] = field(default_factory=list)
     missed: list[str] = field(default_factory=list)  # not running when its turn came, or the mission had ended
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="sge bench faults", description=__doc__.splitlines()[0])
+def mission_args(p: argparse.ArgumentParser, budget: float, rtf: float) -> None:
+    """The arguments of the mission a benchmark runs with ``sge run``."""
     p.add_argument("--world", default="box")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=float, default=240.0, help="sim seconds")
-    p.add_argument("--rtf", type=float, default=4.0)
+    p.add_argument("--budget", type=float, default=budget, help="sim seconds")
+    p.add_argument("--rtf", type=float, default=rtf)
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="sge bench faults", description=__doc__.splitlines()[0])
+    mission_args(p, budget=240.0, rtf=4.0)
     p.add_argument("--lockstep", choices=["exact", "settle", "off"], default=DEFAULT_LOCKSTEP)
     p.add_argument("--out", type=Path, default=Path("results/bench/faults"))
     p.add_argument("--only", help="comma-separated processes to kill (default: every one but sim_bridge)")

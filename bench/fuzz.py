@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from app.services import ROUTER, mission_services
-from bench.faults import clock_started, latest_pids, log_lines, metrics_of, restarts_of
+from bench.faults import Mission, clock_started, latest_pids, log_lines, metrics_of, mission_args, restarts_of
 from bench.mutations import mutate
 from schemas import DecodeError, decode, encode
 from schemas.keys import CLOCK, CONFIG, parse_key
@@ -36,11 +36,7 @@ RSS_FACTOR = 1.5  # the issue's bound on a process's peak RSS against the undist
 
 
 @dataclass
-class Run:
-    label: str
-    results: Path
-    rc: int = 0
-    wall_s: float = 0.0
+class Run(Mission):
     peak_rss_kb: dict[str, int] = field(default_factory=dict)
     sent: dict[str, int] = field(default_factory=dict)  # key -> damaged messages put
     refused: dict[str, int] = field(default_factory=dict)  # key -> of those, what the codec refuses
@@ -49,10 +45,7 @@ class Run:
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="sge bench fuzz", description=__doc__.splitlines()[0])
-    p.add_argument("--world", default="box")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=float, default=300.0, help="sim seconds")
-    p.add_argument("--rtf", type=float, default=1.0)
+    mission_args(p, budget=300.0, rtf=1.0)
     p.add_argument("--per-key", type=int, default=1000, help="damaged messages on each key")
     p.add_argument("--spread", type=float, default=60.0, help="wall seconds the flood takes")
     p.add_argument("--fuzz-seed", type=int, default=20240607)
