@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -33,6 +34,7 @@ REPO = Path(__file__).resolve().parents[2]
 SERVICES = {"segmentation": "services.segmentation", "sampler": "services.sampler", "validator": "services.validator",
             "planner": "services.planner", "supervisor": "services.supervisor", "ros2_bridge": "sim_bridge.ros2"}
 BAG_S, DOMAIN = 8.0, 0
+START_S = 120  # six Python processes importing torch, numba and OR-Tools at once on two busy cores
 WAY_POINT = "geometry_msgs/msg/PointStamped"
 
 
@@ -72,11 +74,16 @@ def play(bus: ZenohBus, bag: Path) -> int:
     return sent
 
 
-def wait_for(bus: ZenohBus, condition, seconds: float) -> bool:
+def wait_for(bus: ZenohBus | None, condition, seconds: float) -> bool:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and not condition():
-        bus.spin(lambda: False, max_seconds=0.2)
+        bus.spin(lambda: False, max_seconds=0.2) if bus else time.sleep(0.2)
     return condition()
+
+
+def port_open(port: int) -> bool:
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
 
 
 def logs(tmp: Path) -> str:
@@ -89,11 +96,12 @@ def test_a_ros2_bag_through_the_bridge_gives_way_points_that_are_the_supervisors
     port = free_port()
     start(processes, tmp_path, "router", ["-m", "sge.router", "--config", str(REPO / "deploy/zenoh/router.json5"),
                                           "--listen", f"tcp/127.0.0.1:{port}"])
+    assert wait_for(None, lambda: port_open(port), 20), logs(tmp_path)
     values = {"segmentation": {"mode": "model", "threads": 1}, "planner": {"state_dir": str(tmp_path / "state")},
               "ros2_bridge": {"domain_id": DOMAIN, "inputs": {"camera": camera}}}
     for name, module in SERVICES.items():
         cfg = config(tmp_path / f"{name}.yaml", port, **values.get(name, {}))
-        start(processes, tmp_path, name, ["-m", module, "--config", str(cfg), "--max-seconds", "150"])
+        start(processes, tmp_path, name, ["-m", module, "--config", str(cfg), "--max-seconds", "240"])
 
     bus = ZenohBus("robot", ZenohSettings(mode="peer", connect=[f"tcp/127.0.0.1:{port}"], listen=[]))
     goals, way_points = [], []
@@ -101,7 +109,8 @@ def test_a_ros2_bag_through_the_bridge_gives_way_points_that_are_the_supervisors
         bus.subscribe(NAV_GOAL, goals.append)
         way_point_key = topic_key(DOMAIN, "/way_point", WAY_POINT, ros.TS.hash_rihs01(WAY_POINT))
         bus.subscribe_raw(way_point_key, lambda key, payload, att: way_points.append((payload, att)))
-        assert wait_for(bus, lambda: set(SERVICES) <= bus.alive(timeout=0.5), 60), logs(tmp_path)
+        assert wait_for(bus, lambda: set(SERVICES) <= bus.alive(timeout=0.5), START_S), (
+            f"not alive after {START_S} s: {sorted(set(SERVICES) - bus.alive(timeout=0.5))}\n{logs(tmp_path)}")
         assert any(t.startswith(f"@ros2_lv/{DOMAIN}/") for t in liveliness(bus)), "the bridge is not in the ROS graph"
         assert play(bus, bag) > 200
         assert wait_for(bus, lambda: goals and len(way_points) >= len(goals), 40), logs(tmp_path)

@@ -33,6 +33,9 @@ ROBOT, SEED, PER_KEY = "robot", 20240607, 1000
 BURST, PAUSE_S = 26, 0.004  # puts between pauses: about 10 s for 26 keys x 1000
 DIAGNOSTICS_S = 0.5
 RSS_FACTOR, RSS_SLACK_KB = 1.5, 50 * 1024
+# Sent on each sensor key after the flood: the sample its ring keeps, so a busy service that decoded
+# none of the damaged ones before they were overwritten still meets an undecodable one.
+LAST, LAST_PAUSE_S = b"\xff not an SGE message", 1.0
 BY_PATH = {t.path: t for t in TOPICS}
 # What real publishers use (sge.bus.session): sensor samples may be dropped, control ones never.
 QOS = {
@@ -144,7 +147,8 @@ def payloads(keys: list[tuple[str, str]]) -> dict[str, tuple[list[str], list[byt
 
 
 def expected_drops(subs, keys_of, plan) -> dict[tuple[str, str], tuple[Stream, int]]:
-    return {(name, path): (BY_PATH[path].stream, plan[keys_of[name, path]][2])
+    """Undecodable messages sent per (service, path); a sensor key also gets the undecodable ``LAST``."""
+    return {(name, path): (BY_PATH[path].stream, plan[keys_of[name, path]][2] + (BY_PATH[path].stream is Stream.SENSOR))
             for name, paths in subs.items() for path in paths}
 
 
@@ -190,6 +194,10 @@ def test_every_service_survives_a_seeded_flood_of_damaged_messages_on_every_key_
                     time.sleep(PAUSE_S)
             if i % 50 == 0:
                 assert_alive(procs, tmp_path, last)
+        time.sleep(LAST_PAUSE_S)
+        for key, path in keys:
+            if BY_PATH[path].stream is Stream.SENSOR:
+                publishers[key].put(LAST)
         fuzz_s = time.monotonic() - started
 
         def drops(counters, name, path):
