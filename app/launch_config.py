@@ -37,6 +37,8 @@ class ProcessSpec:
     env: Mapping[str, str] = field(default_factory=dict)
     cwd: str | None = None
     ready_port: int | None = None  # start the next process only once 127.0.0.1:<port> accepts connections
+    # Stopped before the others: the simulator, whose last step would otherwise wait for a service that is stopping.
+    stops_first: bool = False
 
 
 def command(service: ServiceSpec, python: str, config_dir: str, zenoh_dir: str) -> list[str]:
@@ -126,6 +128,7 @@ def topology(
             argv=tuple(native_command(s, config_dir, zenoh_dir)),
             env=(native_env(s, router_listen) if router_listen else {}) | (state_env(s, state_root) if state_root else {}),
             ready_port=port_of(router_listen) if s is ROUTER else None,
+            stops_first=s.drives_clock,
         )
         for s in services
     ]

@@ -182,18 +182,16 @@ class Launcher:
         self.say(f"{name} crashed ({describe_exit(rc)}); restart {len(child.crashes)}/{self.restart_limit} in {delay:.1f} s")
 
     def stop(self) -> None:
-        """SIGTERM every process group, wait up to the grace period, then SIGKILL what is left."""
+        """SIGTERM every process group (those that stop first, then the others), wait up to the grace
+        period, then SIGKILL what is left."""
         running = [c for c in self.children.values() if c.proc is not None and c.proc.poll() is None]
-        for child in running:
-            _signal_group(child.proc.pid, signal.SIGTERM)
         deadline = time.monotonic() + self.grace_s
-        for child in running:
-            try:
-                child.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                self.say(f"{child.spec.name} did not stop within {self.grace_s:.0f} s; killing it")
-                _signal_group(child.proc.pid, signal.SIGKILL)
-                child.proc.wait()
+        for first in (True, False):
+            wave = [c for c in running if c.spec.stops_first is first]
+            for child in wave:
+                _signal_group(child.proc.pid, signal.SIGTERM)
+            for child in wave:
+                self._wait_or_kill(child, deadline)
         for child in self.children.values():
             if child.proc is not None:
                 child.reap()
@@ -201,6 +199,14 @@ class Launcher:
                     child.state = "stopped"
         if running:
             self.say("stopped " + ", ".join(c.spec.name for c in running))
+
+    def _wait_or_kill(self, child: _Child, deadline: float) -> None:
+        try:
+            child.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            self.say(f"{child.spec.name} did not stop within {self.grace_s:.0f} s; killing it")
+            _signal_group(child.proc.pid, signal.SIGKILL)
+            child.proc.wait()
 
     def run(self, max_seconds: float | None = None, should_stop: Callable[[], bool] = lambda: False) -> int:
         """Start, supervise until asked to stop, time is up or a process failed for good; 1 if one did."""

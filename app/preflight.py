@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import NoReturn
 
-from app.services import ServiceSpec
+from app.services import EXTRAS, SERVICES, ServiceSpec
 from sim_bridge.config import SimConfig
 
 BAD_KEY_CHARS = set("/*$?# ")  # a Zenoh key chunk holds none of these
@@ -53,6 +53,16 @@ def key_chunk(text: str) -> str:
     if not text or BAD_KEY_CHARS & set(text):
         raise argparse.ArgumentTypeError(f"{text!r}: a key chunk cannot be empty nor hold a space or any of /*$?#")
     return text
+
+
+def service_names(text: str) -> list[str]:
+    """An argument type: service names separated by commas, each one SGE runs (``sampler,planner``)."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if unknown := [name for name in names if name not in SERVICES and name not in EXTRAS]:
+        raise argparse.ArgumentTypeError(f"no service {', '.join(unknown)} (known: {', '.join(sorted(SERVICES))})")
+    if not names:
+        raise argparse.ArgumentTypeError("expected service names separated by commas")
+    return names
 
 
 def endpoint(text: str) -> str:

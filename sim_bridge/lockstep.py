@@ -48,11 +48,12 @@ class Sequence:
     def pending(self) -> bool:
         return bool(self._fifo)
 
-    def run(self, dispatch: Dispatch) -> None:
-        """Deliver until nothing is waiting; consecutive entries for one service go in one dispatch
-        (what it publishes joins the end of the FIFO, so they are handled as one by one). A service
-        that is down stops the run with its entries back in front (``pending``): ``run`` again once it is back."""
-        while self._fifo:
+    def run(self, dispatch: Dispatch, until: Callable[[], bool] | None = None) -> None:
+        """Deliver until nothing is waiting (or ``until()`` holds); consecutive entries for one service go
+        in one dispatch (what it publishes joins the end of the FIFO, so they are handled as one by one).
+        A service that is down stops the run with its entries back in front (``pending``): ``run`` again
+        once it is back."""
+        while self._fifo and not (until and until()):
             service, items = self._fifo[0][0], []
             while self._fifo and self._fifo[0][0] == service:
                 _, path, seq = self._fifo.popleft()

@@ -6,6 +6,9 @@ plays them ten times as fast as they were recorded), not by the messages' own st
 several clocks (the simulator's, a service's for its diagnostics). A bag's topics are mapped to SGE's by
 the ROS 2 bridge's topic table (``--map``, a ros2_bridge YAML; the CMU autonomy stack's topics by
 default). The file is only read.
+
+``--lockstep sampler,validator,planner`` keeps step with those services (``app.bridges.stepping``): each
+handles every message it takes before the replay reads on, so a replay at any rate drives them as live.
 """
 
 from __future__ import annotations
@@ -17,10 +20,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from app import preflight
+from app.access import PUBLISHERS
 from app.bridges.recording import Report, profile, read_recording
+from app.bridges.stepping import NotSequenced, Stepper
 from app.launch_config import NATIVE_ROUTER_LISTEN
 from schemas import Message
-from schemas.keys import Topic
+from schemas.keys import CLOCK, Topic
 from sge.bus.base import key_matches
 from sim_bridge.reading import is_mcap
 from sim_bridge.ros2.bags import BagError, read_bag
@@ -44,6 +49,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--robot", type=preflight.key_chunk, default="robot", help="publish under sge/<robot>/")
     p.add_argument("--wait-for", action="append", default=[], metavar="SERVICE",
                    help="start once this service is alive on the bus; repeatable")
+    p.add_argument("--lockstep", type=preflight.service_names, default=[], metavar="SERVICE,...",
+                   help="keep step with these services (run with sequenced: true): each handles every message "
+                        "it takes before the replay goes on; --rate is then a cap")
     return p.parse_args(argv)
 
 
@@ -77,6 +85,22 @@ class Pacer:
             time.sleep(delay)
 
 
+class Span:
+    """The first and the latest of a series of times."""
+
+    def __init__(self):
+        self.first: float | None = None
+        self.last: float | None = None
+
+    def add(self, t: float) -> None:
+        self.first = t if self.first is None else self.first
+        self.last = t
+
+    def per(self, seconds: float) -> float | None:
+        """How much of the series passed per second of ``seconds``; None when there is nothing to say."""
+        return (self.last - self.first) / seconds if self.first is not None and seconds > 0 else None
+
+
 def selected(args: argparse.Namespace, topic: Topic, service: str | None) -> bool:
     path = topic.path if service is None else f"{topic.path}/{service}"
     return key_matches(args.keys, path) and not any(key_matches(skip, path) for skip in args.skip)
@@ -91,28 +115,45 @@ def main(argv: list[str]) -> int:
     from sge.settings import ZenohSettings
 
     bus = ZenohBus(args.robot, ZenohSettings(mode="peer", connect=[args.connect], listen=["tcp/127.0.0.1:0"]))
-    report, sent, left_out = Report(), 0, 0
+    report, sent, left_out, stepper = Report(), 0, 0, None
+    paced, clocks = Span(), Span()  # the pacing times replayed; the simulator's clock
     try:
-        if not wait_for(bus, args.wait_for):
+        if not wait_for(bus, [*args.wait_for, *args.lockstep]):
             return 2
+        stepper = Stepper(bus, args.lockstep, PUBLISHERS) if args.lockstep else None
         pacer, started = Pacer(None if args.fast else args.rate), time.monotonic()
         for t, topic, service, msg in recorded(args.file, args, report):
+            if stepper and stepper.replaces(topic, service):
+                stepper.left_out(topic)
+                left_out += 1
+                continue
             if not selected(args, topic, service):
                 left_out += 1
                 continue
             pacer.wait(t)
+            if stepper:
+                stepper.before(topic)
             bus.publish(topic, msg, service)
             sent += 1
-    except BagError as e:
+            paced.add(t)
+            if topic is CLOCK:
+                clocks.add(msg.stamp)
+        if stepper:
+            stepper.flush()
+    except (BagError, NotSequenced) as e:
         print(f"sge replay: {e}", file=sys.stderr)
         return 2
     finally:
         time.sleep(0.2)  # let the last control messages leave before the session closes
         bus.close()
-    problems = sum(report.counts.values())
-    print(f"sge replay: {sent} messages replayed from {args.file} in {time.monotonic() - started:.1f} s, "
-          f"{left_out} left out by --keys/--skip, {problems} unreadable"
-          + (f" ({', '.join(f'{k} {v}' for k, v in sorted(report.counts.items()))})" if problems else ""),
+    problems, wall = sum(report.counts.values()), time.monotonic() - started
+    sim_rate = f", sim time {clocks.per(wall):.2f}x real time" if clocks.per(wall) else ""
+    print(f"sge replay: {sent} messages replayed from {args.file} in {wall:.1f} s ({paced.per(wall) or 0:.2f}x as "
+          f"recorded{sim_rate}), "
+          f"{left_out} left out (--keys, --skip, --lockstep), {problems} unreadable"
+          + (f" ({', '.join(f'{k} {v}' for k, v in sorted(report.counts.items()))})" if problems else "")
+          + (f"; kept step with {', '.join(args.lockstep)}: {stepper.dispatches} deliveries, "
+             f"{sum(stepper.lost.values())} messages unanswered" if stepper else ""),
           file=sys.stderr)
     return 0 if sent else 1
 

@@ -12,6 +12,7 @@ from services.recorder.config import RecorderConfig
 from services.recorder.node import RecorderNode
 
 CLIENTS = Path(__file__).resolve().parents[1] / "clients"
+RECORDED = MissionConfig(world="box", seed=0, budget_s=30.0, results_dir=Path("results"), profile="fast")
 
 
 @pytest.fixture(scope="session")
@@ -43,6 +44,6 @@ def recorded(tmp_path_factory) -> tuple[Path, Counter]:
         bus.subscribe_raw("sge/robot/**", lambda key, payload, _: published.update([key]))
         return RecorderNode(bus, RecorderConfig(output=out, view_rate_hz=0.0))
 
-    mission = MissionConfig(world="box", seed=0, budget_s=30.0, results_dir=out.parent / "results", profile="fast")
+    mission = RECORDED.model_copy(update={"results_dir": out.parent / "results"})
     run_in_memory(mission, observers=[recorder])
     return out, published

@@ -4,6 +4,7 @@ channel and the byte offset, and the rest is read; the file is never changed."""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -15,11 +16,12 @@ import pytest
 from mcap.reader import make_reader
 
 from app.bridges.recording import Report, read_recording
+from app.mission.cli import write_configs
 from schemas import Header, MissionProgress
 from schemas.keys import PROGRESS, Stream, parse_key
 from sge.bus.session import ZenohBus
 from sge.settings import ZenohSettings
-from tests.bridges.conftest import read_with_mcap_core
+from tests.bridges.conftest import RECORDED, read_with_mcap_core
 from tests.foundation.conftest import free_port
 
 
@@ -84,6 +86,28 @@ def test_replay_republishes_the_recording_over_zenoh(recorded, tmp_path):
     assert {k: got[k] for k in control} == {k: expected[k] for k in control}
     assert set(got) == set(expected)  # sensor streams may drop under congestion (DROP): present, not counted
     assert hashlib.sha256(path.read_bytes()).hexdigest() == before
+
+
+@pytest.mark.integration
+def test_a_lock_stepped_replay_drives_the_services_to_what_they_did_live(recorded, tmp_path):
+    """The sampler, validator and planner rerun on the recording, each in its own process, keeping step."""
+    path, _ = recorded
+    write_configs(RECORDED, tmp_path / "config", "tcp/127.0.0.1:7447")  # the recorded mission's values
+    run = subprocess.run([sys.executable, "-m", "app.cli", "bench", "replay", str(path), "--rate", "50",
+                          "--configs", str(tmp_path / "config"), "--out", str(tmp_path / "bench")],
+                         capture_output=True, text=True, timeout=240)
+    assert run.returncode == 0, run.stderr[-3000:]
+    counts = json.loads((tmp_path / "bench" / "replay.json").read_text())
+    assert counts["live"]["sampler/candidates"] > 0 and counts["live"]["planner/plan"] > 0
+    assert counts["replayed"] == counts["live"], run.stderr[-3000:]
+    assert "0 messages unanswered" in run.stderr
+
+
+def test_replay_names_the_services_it_cannot_keep_step_with(recorded):
+    path, _ = recorded
+    run = subprocess.run([sys.executable, "-m", "app.cli", "replay", str(path), "--lockstep", "sampler,plannr"],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "no service plannr" in run.stderr, run.stderr
 
 
 def test_replay_of_what_is_not_a_recording_says_so(tmp_path):

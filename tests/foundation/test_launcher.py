@@ -123,6 +123,26 @@ def test_cli_sigterm_stops_every_service(tmp_path, spawn):
 
 
 
+def test_the_simulator_stops_before_the_services_its_steps_wait_for(tmp_path):
+    """Each process notes when its SIGTERM came; the one that stops first has stopped before the others get one."""
+    script = ("import signal, sys, time\n"
+              "def stop(*_):\n"
+              "    open(sys.argv[1], 'w').write(repr(time.monotonic())); time.sleep(0.5); sys.exit(0)\n"
+              "signal.signal(signal.SIGTERM, stop)\n"
+              "print('up', flush=True)\n"
+              "time.sleep(120)\n")
+    specs = [ProcessSpec(name, (PY, "-c", script, str(tmp_path / name)), stops_first=name == "sim")
+             for name in ("router", "sim", "planner")]
+    lines: list[str] = []
+    launcher = Launcher(specs, grace_s=10.0, sink=lines.append)
+    launcher.start()
+    assert wait_until(lambda: sum(line.endswith("] up") for line in list(lines)) == 3, 30)  # each has its handler
+    launcher.stop()
+    stopped = {name: float((tmp_path / name).read_text()) for name in ("router", "sim", "planner")}
+    assert stopped["sim"] + 0.5 <= min(stopped["router"], stopped["planner"])
+    assert [s.stops_first for s in topology(["odometry", "sim_bridge"])] == [False, False, True]
+
+
 def test_natively_the_services_join_the_router_the_launcher_starts():
     specs = {s.name: s for s in topology(["odometry", "sim_bridge"], router_listen="tcp/127.0.0.1:4321")}
     assert list(specs) == ["router", "odometry", "sim_bridge"]
