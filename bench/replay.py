@@ -38,7 +38,7 @@ QUIET_S = 5.0  # wall seconds without a new message from the services after the 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="sge bench replay", description=__doc__.splitlines()[0])
     p.add_argument("file", type=Path, help="an SGE recording (sge run --record)")
-    p.add_argument("--rate", type=float, default=10.0, help="times real time (sim seconds per second)")
+    p.add_argument("--rate", type=float, default=10.0, help="times the pace it was recorded at (a cap when kept in step)")
     p.add_argument("--configs", type=Path, help="the recorded mission's config/ folder (default deploy/config)")
     p.add_argument("--free", action="store_true", help="free-running services, the replay paced by --rate alone")
     p.add_argument("--out", type=Path, default=Path("results/bench/replay"))
