@@ -80,6 +80,12 @@ class SupervisorNode(Node):
                       mission.state, mission.goal_counter, len(mission.taboo), len(mission.explored), caught_up)
         return Supervisor(self.config, self.counters, mission)
 
+    def _on_clock(self, msg) -> None:
+        first = self._clock < 0
+        super()._on_clock(msg)
+        if first:  # lock-stepped, the clock starts once every observer is alive: a live view gets the sets too
+            self._announce()
+
     def _announce(self) -> None:
         """Late joiners and a resumed mission: the current taboo list, graph, explored set and goal."""
         m = self.mission
