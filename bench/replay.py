@@ -78,7 +78,7 @@ def main(argv: list[str]) -> int:
     replayed: Counter = Counter()
     last = [time.monotonic()]
 
-    def count(key: str, _payload: bytes, _attachment) -> None:
+    def count(key: str, *_) -> None:
         replayed[key.split("/", 2)[2]] += 1
         last[0] = time.monotonic()
 

@@ -25,7 +25,8 @@ from sim_bridge.reading import mcap_records
 
 @dataclass(frozen=True)
 class Recorded:
-    log_time_ns: int
+    log_time_ns: int  # when the recorder received it
+    publish_time_ns: int  # when its publisher sent it (the log time in recordings made before it was kept)
     key: str
     topic: Topic
     service: str | None
@@ -67,4 +68,4 @@ def _decoded(path: Path, channel: Channel, record: Message, offset: int, report:
     except DecodeError as e:
         report.add("undecodable", f"{path}: channel {channel.topic}, message at byte ~{offset}: {e}; skipped")
         return None
-    return Recorded(record.log_time, channel.topic, topic, service, msg)
+    return Recorded(record.log_time, record.publish_time, channel.topic, topic, service, msg)

@@ -1,9 +1,11 @@
 """``sge replay FILE``: republish an SGE recording (MCAP) or a robot's ROS 1/2 bag on the bus, with its
 timing, so that any service can be rerun on recorded data.
 
-Both are paced by their receive times (an SGE recording's log times: the recorder's clock; ``--rate 10``
-plays them ten times as fast as they were recorded), not by the messages' own stamps, which are on
-several clocks (the simulator's, a service's for its diagnostics). A bag's topics are mapped to SGE's by
+An SGE recording is replayed in the order its messages were sent and paced by their send times (MCAP's
+publish time: the publishers' Zenoh timestamps, on this machine's wall clock; the recorder's receive time
+in recordings made before that was kept), a bag by its receive times; ``--rate 10`` plays them ten times
+as fast as they were recorded. The messages' own stamps are not used: they are on several clocks (the
+simulator's, a service's for its diagnostics). A bag's topics are mapped to SGE's by
 the ROS 2 bridge's topic table (``--map``, a ros2_bridge YAML; the CMU autonomy stack's topics by
 default). The file is only read.
 
@@ -14,6 +16,7 @@ handles every message it takes before the replay reads on, so a replay at any ra
 from __future__ import annotations
 
 import argparse
+import heapq
 import sys
 import time
 from collections.abc import Iterator
@@ -21,7 +24,7 @@ from pathlib import Path
 
 from app import preflight
 from app.access import PUBLISHERS
-from app.bridges.recording import Report, profile, read_recording
+from app.bridges.recording import Recorded, Report, profile, read_recording
 from app.bridges.stepping import NotSequenced, Stepper
 from app.launch_config import NATIVE_ROUTER_LISTEN
 from schemas import Message
@@ -32,6 +35,7 @@ from sim_bridge.ros2.bags import BagError, read_bag
 from sim_bridge.ros2.config import Ros2Config
 
 START_WAIT_S = 30.0  # for --wait-for: how long the services may take to come up
+REORDER_WINDOW_S = 1.0  # longer than any message takes from its publisher to the recorder
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -56,14 +60,27 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def recorded(path: Path, args: argparse.Namespace, report: Report) -> Iterator[tuple[float, Topic, str | None, Message]]:
-    """(pacing time in s, topic, service, message), in file order."""
+    """(pacing time in s, topic, service, message): an SGE recording in the order it was sent, a bag in file order."""
     if path.is_file() and is_mcap(path) and profile(path) not in ("ros1", "ros2"):
-        for r in read_recording(path, report):
-            yield r.log_time_ns * 1e-9, r.topic, r.service, r.msg
+        for r in in_sent_order(read_recording(path, report)):
+            yield r.publish_time_ns * 1e-9, r.topic, r.service, r.msg
         return
     inputs = Ros2Config.load(args.map).inputs if args.map else None
     for time_ns, topic, msg in read_bag(path, inputs, report):
         yield time_ns * 1e-9, topic, None, msg
+
+
+def in_sent_order(records: Iterator[Recorded], window_s: float = REORDER_WINDOW_S) -> Iterator[Recorded]:
+    """The records by their publishers' send times: a record is let go once one received ``window_s`` later
+    has been read (the recorder receives in another order: Zenoh's priorities let control messages overtake
+    large frames sent before them). Records sent at the same time keep their file order."""
+    waiting: list[tuple[int, int, Recorded]] = []
+    for n, r in enumerate(records):
+        heapq.heappush(waiting, (r.publish_time_ns, n, r))
+        while waiting[0][0] < r.log_time_ns - window_s * 1e9:
+            yield heapq.heappop(waiting)[2]
+    while waiting:
+        yield heapq.heappop(waiting)[2]
 
 
 class Pacer:

@@ -64,11 +64,11 @@ class Recorder:
     def channels() -> dict[str, type]:
         return FoxgloveViews().channels()
 
-    def add(self, key: str, payload: bytes, log_time_ns: int) -> None:
+    def add(self, key: str, payload: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         parsed = parse_key(key)
         topic = parsed[1] if parsed else None
         if self.file is not None:
-            self._write_raw(key, topic, payload, log_time_ns)
+            self._write_raw(key, topic, payload, log_time_ns, publish_time_ns or log_time_ns)
         channels = self.views.channels_of(topic) if topic else ()
         to_live = self.live is not None and bool(channels)  # converted with no client too: latched for one
         if not channels or not (self.foxglove_file or to_live):
@@ -101,14 +101,15 @@ class Recorder:
                        key, e)
             return None
 
-    def _write_raw(self, key: str, topic: Topic | None, payload: bytes, log_ns: int) -> None:
-        """The bytes as sent; their publish time is the log time (the stamp is inside, read on replay)."""
+    def _write_raw(self, key: str, topic: Topic | None, payload: bytes, log_ns: int, publish_ns: int) -> None:
+        """The bytes as sent, with the publisher's time of sending (the order they were sent in: receipt can
+        reorder them, Zenoh's priorities let control messages overtake large frames; the stamp is inside)."""
         if topic is None:
             channel = self.file.channel(key, UNKNOWN_ENCODING)
         else:
             channel = self.file.channel(key, SGE_ENCODING, schema_of(topic),
                                         {"sge_version": str(topic.model.VERSION), "stream": topic.stream.value})
-        self.file.write(channel, payload, log_ns, log_ns)
+        self.file.write(channel, payload, log_ns, publish_ns)
         self.recorded += 1
         self.recorded_bytes += len(payload)
 

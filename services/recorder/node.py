@@ -38,9 +38,9 @@ class RecorderNode(Node):
             bus.timer(config.flush_period_s, self.file.flush)
             self.log.info("recording sge/%s/%s into %s", config.robot, config.keys, self.file.path)
 
-    def on_sample(self, key: str, payload: bytes, _attachment: bytes | None) -> None:
+    def on_sample(self, key: str, payload: bytes, _attachment: bytes | None, published_ns: int | None) -> None:
         with self.timings.stage("record"):
-            self.recorder.add(key, payload, time.time_ns())
+            self.recorder.add(key, payload, time.time_ns(), published_ns)
         self.counters["received.samples"] += 1
 
     def publish_diagnostics(self) -> None:

@@ -12,7 +12,8 @@ from schemas import DecodeError, Message, decode
 from schemas.keys import Stream, Topic
 
 Handler = Callable[[Message], None]
-RawHandler = Callable[[str, bytes, bytes | None], None]  # key, payload, attachment
+# key, payload, attachment, and when it was published (ns since the UNIX epoch, by the publisher's clock; None: unknown)
+RawHandler = Callable[[str, bytes, bytes | None, int | None], None]
 log = logging.getLogger("sge.bus")
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -40,7 +41,7 @@ class _RawSubscription:
     handler: RawHandler
     owner: MemoryBus
 
-    def deliver(self, key: str, sample: tuple[bytes, bytes | None]) -> None:
+    def deliver(self, key: str, sample: tuple[bytes, bytes | None, int]) -> None:
         if not self.owner.closed:
             self.handler(key, *sample)
 
@@ -74,9 +75,10 @@ class MemoryHub:
         self._raw_subs.append(sub)
 
     def publish(self, key: str, stream: Stream, payload: bytes, attachment: bytes | None = None) -> None:
+        published = time.time_ns()
         for raw in self._raw_subs:
             if key_matches(raw.pattern, key):
-                self._queue.append((raw, key, (payload, attachment)))
+                self._queue.append((raw, key, (payload, attachment, published)))
         for sub in self._matching(key):
             if stream is Stream.CONTROL:
                 self._queue.append((sub, key, payload))

@@ -191,7 +191,8 @@ class ZenohBus(Bus):
         def on_sample(sample: zenoh.Sample) -> None:
             key, payload = str(sample.key_expr), sample.payload.to_bytes()
             attachment = None if sample.attachment is None else sample.attachment.to_bytes()
-            self._post(lambda: handler(key, payload, attachment))
+            published = None if sample.timestamp is None else sample.timestamp.get_time_as_ntp64().as_nanos()
+            self._post(lambda: handler(key, payload, attachment, published))
 
         self._entities.append(self.session.declare_subscriber(pattern, on_sample))
 

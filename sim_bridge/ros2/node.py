@@ -57,7 +57,7 @@ class Ros2BridgeNode(Node):
         self.bus.subscribe_raw(key, partial(self.on_sample, topic))
         self.bus.declare_token(self.graph.endpoint_token(eid, "MS", topic.ros, topic.type, hash_, SENSOR_QOS))
 
-    def on_sample(self, topic: TopicMap, key: str, payload: bytes, attachment: bytes | None) -> None:
+    def on_sample(self, topic: TopicMap, key: str, payload: bytes, attachment: bytes | None, _published) -> None:
         seq = 0
         try:
             seq = Attachment.decode(attachment).sequence

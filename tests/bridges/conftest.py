@@ -41,7 +41,7 @@ def recorded(tmp_path_factory) -> tuple[Path, Counter]:
     published: Counter = Counter()
 
     def recorder(bus):
-        bus.subscribe_raw("sge/robot/**", lambda key, payload, _: published.update([key]))
+        bus.subscribe_raw("sge/robot/**", lambda key, *_: published.update([key]))
         return RecorderNode(bus, RecorderConfig(output=out, view_rate_hz=0.0))
 
     mission = RECORDED.model_copy(update={"results_dir": out.parent / "results"})

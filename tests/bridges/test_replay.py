@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from app.bridges.recording import Report, read_recording
+from app.bridges.recording import Recorded, Report, read_recording
+from app.bridges.replay import in_sent_order
 from app.mission.cli import write_configs
 from schemas import Header, MissionProgress
 from schemas.keys import PROGRESS, Stream, parse_key
@@ -71,7 +72,7 @@ def test_replay_republishes_the_recording_over_zenoh(recorded, tmp_path):
     port = free_port()
     bus = ZenohBus("robot", ZenohSettings(mode="peer", listen=[f"tcp/127.0.0.1:{port}"], connect=[]))
     got: Counter = Counter()
-    bus.subscribe_raw("sge/robot/**", lambda key, payload, _: got.update([key]))
+    bus.subscribe_raw("sge/robot/**", lambda key, *_: got.update([key]))
     try:
         run = subprocess.run([sys.executable, "-m", "app.cli", "replay", str(path), "--rate", "20",
                               "--skip", "diagnostics/*", "--connect", f"tcp/127.0.0.1:{port}"],
@@ -164,3 +165,16 @@ def _publish_progress(bus: ZenohBus, seconds: float) -> int:
         time.sleep(0.01)
     return n
 
+
+
+def test_a_recording_replays_in_the_order_its_messages_were_sent():
+    """A clock received before the image sent ahead of it (Zenoh's priorities) is replayed after it."""
+    def rec(name: str, sent_ms: int, received_ms: int) -> Recorded:
+        return Recorded(received_ms * 1_000_000, sent_ms * 1_000_000, name, None, None, None)
+
+    received = [rec("clock 1", 10, 11), rec("image 1", 5, 40), rec("odom 1", 30, 41), rec("clock 2", 110, 111),
+                rec("same time a", 2000, 2001), rec("same time b", 2000, 2002), rec("late", 200, 2600)]
+    order = [r.key for r in in_sent_order(iter(received), window_s=1.0)]
+    # by send time, ties in file order; one received past the window goes before what still waits, not
+    # before what was let go already
+    assert order == ["image 1", "clock 1", "odom 1", "clock 2", "late", "same time a", "same time b"]

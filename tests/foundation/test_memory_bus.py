@@ -125,8 +125,8 @@ def test_raw_keys_carry_bytes_and_attachments_and_see_every_topic_message():
     hub = MemoryHub()
     sender, listener = hub.bus(), hub.bus()
     seen = []
-    listener.subscribe_raw("sge/robot/**", lambda key, payload, att: seen.append((key, att)))
-    listener.subscribe_raw("0/way_point/*", lambda key, payload, att: seen.append((key, payload, att)))
+    listener.subscribe_raw("sge/robot/**", lambda key, payload, att, _: seen.append((key, att)))
+    listener.subscribe_raw("0/way_point/*", lambda key, payload, att, _: seen.append((key, payload, att)))
     for stamp in (1.0, 2.0):  # a sensor topic: a typed subscriber would keep only the last; a raw one gets both
         sender.publish(LABELS_GT, LabelImage(header=Header(stamp=stamp), data=np.zeros((2, 2), np.uint8)))
     sender.publish_raw("0/way_point/x", b"cdr", attachment=b"33 bytes")

@@ -92,3 +92,23 @@ def test_a_restarted_holding_bus_gets_what_was_sent_before_it_subscribed_and_new
         successor.close()
     finally:
         sender.close()
+
+
+@pytest.mark.integration
+def test_a_raw_subscriber_gets_each_samples_publication_time(router):
+    """Through a router, on this machine's wall clock: what the recorder writes as MCAP's publish time."""
+    peer = ZenohSettings(mode="peer", connect=[f"tcp/127.0.0.1:{router}"])
+    sender, listener = ZenohBus("robot", peer), ZenohBus("robot", peer)
+    try:
+        got = []
+        listener.subscribe_raw(CLOCK.key("robot"), lambda key, payload, att, published: got.append(published))
+        time.sleep(0.5)  # the subscription reaches the router
+        before = time.time_ns()
+        for stamp in (1.0, 2.0):
+            sender.publish(CLOCK, SimClock(header=Header(stamp=stamp)))
+        after = time.time_ns()
+        listener.spin(lambda: len(got) == 2, max_seconds=5.0)
+        assert len(got) == 2 and before <= got[0] < got[1] <= after
+    finally:
+        listener.close()
+        sender.close()

@@ -108,7 +108,7 @@ def test_a_ros2_bag_through_the_bridge_gives_way_points_that_are_the_supervisors
     try:
         bus.subscribe(NAV_GOAL, goals.append)
         way_point_key = topic_key(DOMAIN, "/way_point", WAY_POINT, ros.TS.hash_rihs01(WAY_POINT))
-        bus.subscribe_raw(way_point_key, lambda key, payload, att: way_points.append((payload, att)))
+        bus.subscribe_raw(way_point_key, lambda key, payload, att, _: way_points.append((payload, att)))
         assert wait_for(bus, lambda: set(SERVICES) <= bus.alive(timeout=0.5), START_S), (
             f"not alive after {START_S} s: {sorted(set(SERVICES) - bus.alive(timeout=0.5))}\n{logs(tmp_path)}")
         assert any(t.startswith(f"@ros2_lv/{DOMAIN}/") for t in liveliness(bus)), "the bridge is not in the ROS graph"

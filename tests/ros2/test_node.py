@@ -28,7 +28,7 @@ class Robot:
         self.io.subscribe(NAV_STATUS, self.got["status"].append)
         self.ros_out: list[tuple[str, bytes, bytes]] = []
         for goal_topic in ("way_point", "goal_pose"):  # what the robot's navigation stack would take
-            self.io.subscribe_raw(f"3/{goal_topic}/**", lambda key, payload, att: self.ros_out.append((key, payload, att)))
+            self.io.subscribe_raw(f"3/{goal_topic}/**", lambda key, payload, att, _: self.ros_out.append((key, payload, att)))
         self.config = Ros2Config(domain_id=3, **config)
         self.node = Ros2BridgeNode(self.hub.bus(), self.config)
         self.seq = 0
