@@ -59,7 +59,7 @@ def service_names(text: str) -> list[str]:
     """An argument type: service names separated by commas, each one SGE runs (``sampler,planner``)."""
     names = [name.strip() for name in text.split(",") if name.strip()]
     if unknown := [name for name in names if name not in SERVICES and name not in EXTRAS]:
-        raise argparse.ArgumentTypeError(f"no service {', '.join(unknown)} (known: {', '.join(sorted(SERVICES))})")
+        raise argparse.ArgumentTypeError(f"no service {', '.join(unknown)} (known: {', '.join([*SERVICES, *EXTRAS])})")
     if not names:
         raise argparse.ArgumentTypeError("expected service names separated by commas")
     return names

@@ -15,8 +15,10 @@ started, against which a step is settled.
 from __future__ import annotations
 
 from collections import Counter, deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+
+from schemas.keys import CONFIG, TOPICS, Stream
 
 Item = tuple[str, int]  # (topic path, the publisher's sequence number on it)
 Dispatch = Callable[[str, list[Item]], list[Item] | None]  # (service, items) -> what it published; None: down
@@ -43,6 +45,17 @@ class Sequence:
                 else:
                     self._fifo.append((service, path, None))
                 self._latest[(service, path)] = seq
+
+    @classmethod
+    def taking(cls, takes: Mapping[str, Iterable[str]]) -> Sequence:
+        """From what each service takes (topic paths), the services in the order they subscribe in memory;
+        configuration updates stay outside the sequence (each service takes them at once)."""
+        subscribers: dict[str, list[str]] = {}
+        for name, taken in takes.items():
+            for path in taken:
+                if path != CONFIG.path:
+                    subscribers.setdefault(path, []).append(name)
+        return cls(subscribers, (t.path for t in TOPICS if t.stream is Stream.SENSOR))
 
     @property
     def pending(self) -> bool:

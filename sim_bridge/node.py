@@ -3,7 +3,7 @@ import time
 from collections import Counter
 
 from schemas import HazardPoints, NavGoal, Sequenced
-from schemas.keys import CONFIG, DELIVER, HAZARDS, METRICS, NAV_GOAL, ODOM, SYNC, TOPICS, Stream
+from schemas.keys import DELIVER, HAZARDS, METRICS, NAV_GOAL, ODOM, SYNC
 from sge.bus import Bus
 from sge.node import Node
 from sim_bridge.config import SimConfig
@@ -127,13 +127,8 @@ class SimNode(Node):
                        level=logging.INFO)
             return None
         takes = {self.name: self._sync_reply().taken, **{name: replies[name].taken for name in lockstep.services}}
-        subscribers: dict[str, list[str]] = {}
-        for name, taken in takes.items():
-            for path in taken:
-                if path != CONFIG.path:
-                    subscribers.setdefault(path, []).append(name)
         self.bus.published_since()  # what went out before the clock started is not part of the sequence
-        return Sequence(subscribers, (t.path for t in TOPICS if t.stream is Stream.SENSOR))
+        return Sequence.taking(takes)
 
     def _deliver_all(self) -> None:
         """Hand what this step published to its subscribers, and what that published to theirs, in

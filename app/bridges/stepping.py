@@ -20,7 +20,7 @@ from collections import Counter
 
 from app.services import EXTRAS, SERVICES
 from schemas import Sequenced
-from schemas.keys import CONFIG, DELIVER, SYNC, TOPICS, Stream, Topic
+from schemas.keys import DELIVER, SYNC, Topic
 from sim_bridge.lockstep import Item, Sequence
 
 CALL_TIMEOUT_S = 60.0  # a service's first frame compiles for seconds on a fresh clone (sim_bridge's lockstep too)
@@ -34,7 +34,7 @@ class NotSequenced(RuntimeError):
 
 class Stepper:
     def __init__(self, bus, services: list[str], publishers: dict[Topic, tuple[str, ...]]):
-        self.bus, self.services, self.publishers = bus, services, publishers
+        self.bus, self.services, self.publishers = bus, frozenset(services), publishers
         self.lost: Counter[str] = Counter()  # service -> messages it did not answer for
         self.dispatches = 0
         self.recorded: Counter[str] = Counter()  # topic path -> the services' outputs the recording held so far
@@ -45,19 +45,14 @@ class Stepper:
         if free := [name for name in services if bus.call(DELIVER, Sequenced(), name, SYNC_TIMEOUT_S) is None]:
             raise NotSequenced(f"{', '.join(free)} does not take deliveries: start it with sequenced: true "
                                f"(SGE_<SERVICE>_SEQUENCED=true)")
-        subscribers: dict[str, list[str]] = {}
-        for name in sorted(services, key=MISSION_ORDER.index):  # the order they subscribe in in memory
-            for path in replies[name].taken:
-                if path != CONFIG.path:
-                    subscribers.setdefault(path, []).append(name)
         bus.hold()  # its publishers keep copies and it remembers what it published, by number
         bus.published_since()
-        self.sequence = Sequence(subscribers, (t.path for t in TOPICS if t.stream is Stream.SENSOR))
+        self.sequence = Sequence.taking({name: replies[name].taken for name in sorted(services, key=MISSION_ORDER.index)})
         self._paths: set[str] = set()  # published since everything waiting was last delivered
 
     def replaces(self, topic: Topic, service: str | None) -> bool:
         """A recorded message one of the services publishes itself when it runs (left out of the replay)."""
-        return service in self.services or bool(set(self.publishers.get(topic, ())) & set(self.services))
+        return service in self.services or not self.services.isdisjoint(self.publishers.get(topic, ()))
 
     def before(self, topic: Topic) -> None:
         """Before a recorded message is published: deliver what the services have to handle first."""
