@@ -8,6 +8,8 @@ from pathlib import Path
 
 from sim_bridge.worlds import WORLDS, make_world
 
+AXIS_CHOICES = ("X", "Y", "Z", "-X", "-Y", "-Z")
+
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sge sim", description="simulator tools")
@@ -17,7 +19,9 @@ def _parser() -> argparse.ArgumentParser:
     source.add_argument("--world", choices=WORLDS, help="a generated world")
     source.add_argument("--mesh", type=Path, help="an OBJ/PLY/STL/DAE/glTF/GLB file")
     view.add_argument("--seed", type=int, default=0)
-    view.add_argument("--up-axis", choices=("X", "Y", "Z"), help="override the mesh file's up axis")
+    view.add_argument(
+        "--up-axis", type=str.upper, choices=AXIS_CHOICES, help="override the up axis the mesh file says or its data show"
+    )
     view.add_argument("--scale", type=float, default=1.0, help="mesh units to metres")
     view.add_argument("--out", type=Path, default=Path("results/sim/view"))
     sub.add_parser(
@@ -60,7 +64,11 @@ def _view(args: argparse.Namespace) -> int:
         f"{world.name}: {len(world.mesh.faces)} faces, built in {built:.2f} s, extents {world.mesh.extents.round(1).tolist()} m"
     )
     if "up_axis" in world.meta:
+        from sim_bridge.mesh_geometry import describe
+
         print(f"up axis {world.meta['up_axis']} ({world.meta['up_axis_source']})")
+        for line in describe(world.meta["names"]):
+            print(line)
     print(
         f"spawn x={x:.2f} y={y:.2f} yaw={yaw:.2f}, region {[round(v, 1) for v in world.meta.get('region', [])]}"
     )

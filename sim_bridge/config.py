@@ -70,7 +70,7 @@ class VehicleSettings(_Section):
 
 class NavSettings(_Section):
     window_m: float = 40.0  # rolling height grid around the robot
-    cell_m: float = 0.25
+    cell_m: float = 0.125  # 0.25 m cells close 0.9 m doorways to a 0.6 m robot (lethal within its radius)
     obstacle_height: float = 0.15  # m above the local ground
     ground_window: int = 3  # cells: local ground = lowest point in this neighbourhood
     overhang_clearance: float = 1.2  # m above base_link: higher returns (ceilings, canopies) are ignored
@@ -121,6 +121,9 @@ class SimConfig(ServiceSettings):
     results_dir: str = "results/sim"
     results_period_s: float = 30.0  # sim time between metrics.json / trajectory.csv rewrites
     explorable_volume: bool = True  # compute (or load from cache) the ground truth for coverage
+    # places the ground truth looks from: every reachable cell of this grid (multiples of 0.5 m), so that
+    # no run, looking from wherever it drives, passes it by more than rounding
+    explorable_spacing_m: float = Field(0.5, ge=0.5)
     cache_dir: str = "results/cache"
     camera_enabled: bool = True
     # goals and hazards come in the robot's odometry frame: the navigation stack reads odometry and

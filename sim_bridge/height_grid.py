@@ -131,10 +131,16 @@ class HeightGrid:
             self.bumped[cell[0], cell[1]] = True
             self._costs = None
 
-    def mark_hazards(self, xy: np.ndarray) -> bool:
-        """Mark the cells under these world points as hazards; True when a cell was new."""
+    def mark_hazards(self, xy: np.ndarray, size: float = 0.0) -> bool:
+        """Mark the cells under these world points, each the centre of a ``size`` square, as hazards;
+        True when a cell was new."""
         xy = np.asarray(xy, float).reshape(-1, 2)
-        cells = self.to_index(xy[np.isfinite(xy).all(axis=1)])
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        k = max(1, int(np.ceil(size / self.cell - 1e-9)))
+        if k > 1:  # a square wider than a cell covers k × k of them
+            steps = (np.arange(k) - (k - 1) / 2) * (size / k)
+            xy = (xy[:, None, :] + np.stack(np.meshgrid(steps, steps), axis=-1).reshape(1, -1, 2)).reshape(-1, 2)
+        cells = self.to_index(xy)
         cells = cells[self.inside(cells)]
         if not len(cells) or self.hazard[cells[:, 0], cells[:, 1]].all():
             return False

@@ -1,23 +1,18 @@
 """Import an external mesh (OBJ, PLY, STL, Collada .dae, glTF/GLB) as a labelled, z-up World.
 
-Up axis. ``up_axis`` ("X", "Y" or "Z") overrides everything. Otherwise: Collada files say theirs in
-``<up_axis>``; glTF is Y-up by its specification; OBJ, PLY and STL are taken as Z-up. One exception:
-MeshLab (VCGLib) writes ``<up_axis>Y_UP</up_axis>`` into every Collada file whatever the data, so
-for files it authored the up axis is inferred from the geometry instead: the axis that most face
-area is perpendicular to (floors and ceilings outweigh walls). Collada ``<unit meter=...>`` is
-applied, then ``scale``.
+Up axis. ``up_axis`` ("X", "-Y", ...) overrides everything. Otherwise the file's claim (Collada's
+``<up_axis>``, Y for glTF by its specification, Z for OBJ, PLY and STL) is checked against the geometry
+and overridden, with a warning, where the data contradict it (``mesh_geometry.choose_up``). Collada
+``<unit meter=...>`` is applied, then ``scale``.
 
-Labelling rule, per face:
-1. Names. Each geometry's, node's and material's name is split into words (camelCase, digits and
-   punctuation separate words); the first keyword group that starts one of the words gives the class
-   of all that geometry's faces: mud|water|puddle|pond -> mud; grass|lawn -> grass; tree|trunk ->
-   tree_trunk; bush|shrub|hedge|foliage|leaf|leaves|vegetation -> vegetation; rock|stone|boulder ->
-   rock; door -> door; sign -> sign; wall|building -> wall; ceiling|roof -> ceiling; trail|path ->
-   trail; tunnel -> tunnel_floor; road|floor|ground|terrain|pavement -> ground. The file's own name
-   is not used.
-2. Slope, for faces no name labelled: normal z > cos 30° -> ground (floor-like); normal z < -cos 30°
-   -> ceiling when a surface lies below it, else ground (the underside of a floor slab or terrain);
-   anything steeper -> wall.
+Labels. Each geometry's, node's and material's name is split into words (camelCase, digits and
+punctuation separate words); the first keyword group that starts one of the words gives a class:
+mud|water|puddle|pond -> mud; grass|lawn -> grass; tree|trunk -> tree_trunk;
+bush|shrub|hedge|foliage|leaf|leaves|vegetation -> vegetation; rock|stone|boulder -> rock;
+door -> door; sign -> sign; wall|building -> wall; ceiling|roof -> ceiling; trail|path -> trail;
+tunnel -> tunnel_floor; road|floor|ground|terrain|pavement -> ground. The file's own name is not used.
+That class labels the part when its shape fits it; every other face is labelled by its shape
+(``mesh_geometry.label_faces``).
 
 Spawn: in the largest connected drivable area of a top-down raster, the point nearest its centre
 with 1.5 m clearance (or 80 % of the best available); facing the longest free horizontal ray.
@@ -26,6 +21,7 @@ with 1.5 m clearance (or 80 % of the best available); facing the longest free ho
 
 from __future__ import annotations
 
+import logging
 import re
 import warnings
 from pathlib import Path
@@ -34,6 +30,7 @@ import numpy as np
 import trimesh
 
 from schemas.classes import CLASS_ID
+from sim_bridge.mesh_geometry import choose_up, label_faces, parse_axis, rotation_to_z_up
 from sim_bridge.world import World
 from sim_bridge.worlds.topdown import pick_spawn, top_down
 
@@ -51,12 +48,7 @@ KEYWORDS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tunnel_floor", ("tunnel",)),
     ("ground", ("road", "floor", "ground", "terrain", "pavement")),
 )
-COS30 = float(np.cos(np.radians(30.0)))
-_TO_Z_UP = {  # rows: new x, y, z in terms of the file's axes (right-handed rotations)
-    "Z": np.eye(3),
-    "Y": np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),
-    "X": np.array([[0.0, -1, 0], [0, 0, -1], [1, 0, 0]]),
-}
+log = logging.getLogger("sge.sim_bridge.mesh_import")
 
 
 def load_mesh(path: str | Path, up_axis: str | None = None, scale: float = 1.0) -> World:
@@ -64,34 +56,35 @@ def load_mesh(path: str | Path, up_axis: str | None = None, scale: float = 1.0) 
     if path.suffix.lower() == ".dae":
         with warnings.catch_warnings():  # pycollada still builds numpy.matrix objects
             warnings.simplefilter("ignore", PendingDeprecationWarning)
-            parts, declared, source, unit = _read_collada(path)
+            parts, claimed, claim, unit = _read_collada(path)
     else:
-        parts, declared, source, unit = _read_trimesh(path)
+        parts, claimed, claim, unit = _read_trimesh(path)
     if not parts:
         raise ValueError(f"{path}: no triangles to import")
     vertices = np.concatenate([p[0] for p in parts])
-    if up_axis is not None:
-        axis, source = up_axis.strip().upper()[:1], "argument"
-        if axis not in _TO_Z_UP:
-            raise ValueError(f"up_axis must be X, Y or Z, not {up_axis!r}")
-    elif declared is None:
-        axis, source = _infer_up(parts), source
-    else:
-        axis = declared
-    rotation = _TO_Z_UP[axis]
     offsets = np.cumsum([0] + [len(p[0]) for p in parts])[:-1]
     faces = np.concatenate([p[1] + off for p, off in zip(parts, offsets, strict=True)])
-    mesh = trimesh.Trimesh(vertices=vertices @ rotation.T * (unit * scale), faces=faces, process=False)
-    named = np.concatenate([np.full(len(p[1]), _class_from_names(p[2]), np.int16) for p in parts])
+    if up_axis is not None:
+        axis, reason = parse_axis(up_axis), "argument"
+    else:
+        axis, reason = choose_up(vertices, faces, claimed, claim)
+        if reason != claim:
+            log.warning("%s: up axis %s, not %s: %s", path.name, axis, claimed, reason)
+    vertices = vertices @ rotation_to_z_up(axis).T * (unit * scale)
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+    part_of_face = np.repeat(np.arange(len(parts)), [len(p[1]) for p in parts])
     world = World(name=path.stem, mesh=mesh, face_class=np.zeros(len(faces), np.uint8))
-    world.face_class = _label_faces(world, named)
+    world.face_class, decisions = label_faces(
+        world, part_of_face, [_class_from_names(p[2]) for p in parts], [_part_name(p[2]) for p in parts]
+    )
     present = sorted({int(c) for c in np.unique(world.face_class)})
     world.meta = {
         "source": str(path),
         "up_axis": axis,
-        "up_axis_source": source,
+        "up_axis_source": reason,
         "scale": unit * scale,
         "classes": [name for name, i in CLASS_ID.items() if i in present],
+        "names": decisions,
     }
     spawn, region = pick_spawn(world, top_down(world))
     if spawn is not None:
@@ -108,7 +101,6 @@ def _read_collada(path: Path):
     dae = collada.Collada(
         str(path), ignore=[collada.common.DaeUnsupportedError, collada.common.DaeBrokenRefError]
     )
-    tools = " ".join(str(c.authoring_tool) for c in dae.assetInfo.contributors)
     unit = float(dae.assetInfo.unitmeter or 1.0)
     node_names = _collada_node_names(dae)
     parts = []
@@ -123,10 +115,7 @@ def _read_collada(path: Path):
                 parts.append(
                     (np.asarray(tris.vertex, float), index, names + node_names.get(bound.original.id, []))
                 )
-    if "vcglib" in tools.lower() or "meshlab" in tools.lower():
-        return parts, None, "geometry (MeshLab writes Y_UP whatever the data)", unit
-    declared = str(dae.assetInfo.upaxis or "Y_UP")[:1]
-    return parts, declared, "file", unit
+    return parts, parse_axis(str(dae.assetInfo.upaxis or "Y_UP")), "file", unit
 
 
 def _collada_node_names(dae) -> dict[str, list[str]]:
@@ -164,15 +153,6 @@ def _read_trimesh(path: Path):
     return parts, "Z", "default for this format", 1.0
 
 
-def _infer_up(parts) -> str:
-    area = np.zeros(3)
-    for vertices, faces, _ in parts:
-        tri = vertices[faces]
-        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        area += np.abs(cross).sum(axis=0) / 2
-    return "XYZ"[int(np.argmax(area))]
-
-
 def _words(name: str) -> list[str]:
     spaced = re.sub(r"([a-z])([A-Z])", r"\1 \2", name)
     return [w for w in re.split(r"[^a-z]+", spaced.lower()) if w]
@@ -187,13 +167,5 @@ def _class_from_names(names) -> int:
     return -1
 
 
-def _label_faces(world: World, named: np.ndarray) -> np.ndarray:
-    nz = world.mesh.face_normals[:, 2]
-    labels = np.where(nz > COS30, CLASS_ID["ground"], CLASS_ID["wall"]).astype(np.int16)
-    down = np.nonzero((nz < -COS30) & (named < 0))[0]
-    if len(down):
-        below = world.mesh.triangles_center[down] - [0.0, 0.0, 1e-3]
-        ranges, _, _ = world.raycast(below, np.tile([0.0, 0.0, -1.0], (len(down), 1)))
-        labels[down] = np.where(np.isfinite(ranges), CLASS_ID["ceiling"], CLASS_ID["ground"])
-    labels = np.where(named >= 0, named, labels)
-    return labels.astype(np.uint8)
+def _part_name(names) -> str:
+    return next((str(n) for n in names if n), "unnamed")

@@ -2,8 +2,8 @@
 
 Explored volume: 0.5 m voxels that ever held a LiDAR return (world frame) × 0.125 m³. Distance: summed
 over steps of at least 0.2 m. Time: from the first 0.2 m of motion. Explorable volume (ground truth):
-the voxels a scan hits from every vehicle-reachable place at ~2 m spacing (noise-free rays, counting
-each voxel its return could fall into within ±3 σ of noise).
+the voxels a scan hits from every vehicle-reachable place of a 0.5 m grid (by default; noise-free rays,
+counting each voxel its return could fall into within ±3 σ of noise), so that it bounds every run.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ import csv
 import hashlib
 import json
 import logging
+import os
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +29,7 @@ from sim_bridge.world import World
 VOXEL = 0.5
 MIN_STEP = 0.2
 TRAJECTORY_FIELDS = ("t", "x", "y", "z", "yaw", "v", "class")
+EXPLORED_FILE = "explored_columns.npz"
 log = logging.getLogger("sge.sim_bridge.metrics")
 
 
@@ -65,6 +68,21 @@ class VoxelSet:
 
     def __len__(self) -> int:
         return len(self.keys) + (int(np.count_nonzero(self.grid)) if self.grid is not None else 0)
+
+    def columns(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (i, j) voxel columns seen from above, (M, 2) int64, and how many voxels each holds."""
+        ij, weight = [np.zeros((0, 2), np.int64)], [np.zeros(0, np.int64)]
+        if self.grid is not None:
+            counts = np.count_nonzero(self.grid, axis=2)
+            filled = np.argwhere(counts)
+            ij.append(filled + self.lo[:2])
+            weight.append(counts[tuple(filled.T)])
+        if self.keys:
+            keys = np.fromiter(self.keys, np.int64, len(self.keys))
+            ij.append(np.column_stack([(keys >> 42) & 0x1FFFFF, (keys >> 21) & 0x1FFFFF]) - (1 << 20))
+            weight.append(np.ones(len(keys), np.int64))
+        columns, inverse = np.unique(np.concatenate(ij), axis=0, return_inverse=True)
+        return columns, np.bincount(inverse.ravel(), weights=np.concatenate(weight), minlength=len(columns)).astype(np.int64)
 
 
 @njit(cache=True, nogil=True)
@@ -140,6 +158,9 @@ class MetricsTracker:
             writer = csv.writer(f)
             writer.writerow(TRAJECTORY_FIELDS)
             writer.writerows(self.trajectory)
+        columns, counts = self.voxels.columns()
+        with open(folder / EXPLORED_FILE, "wb") as f:  # the map of what the explored volume counts
+            np.savez_compressed(f, columns=columns.astype(np.int32), counts=counts.astype(np.int32), voxel=VOXEL)
 
 
 def reachable_cells(world: World, start_xyz, vehicle: VehicleSettings, step: float = 0.5) -> np.ndarray:
@@ -184,7 +205,8 @@ def spawn_point(world: World) -> np.ndarray:
     return np.array([x, y, ground_at_spawn(world, x, y)])
 
 
-def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettings, spacing: float = 2.0) -> int:
+def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettings, spacing: float = 0.5,
+                      workers: int | None = None) -> int:
     places = reachable_cells(world, spawn_point(world), vehicle)
     k = max(1, int(round(spacing / 0.5)))
     lo, _ = _region(world)
@@ -192,15 +214,20 @@ def explorable_voxels(world: World, lidar: LidarSettings, vehicle: VehicleSettin
     places = places[(cells[:, 0] % k == 0) & (cells[:, 1] % k == 0)]
     sensor = Lidar(lidar)
     voxels = VoxelSet(world.bounds)
-    for x, y, z in places:
-        ranges, _, world_T_lidar, dirs = sensor.cast(world, base_matrix(x, y, z, 0.0))
-        hit = np.isfinite(ranges) & (ranges >= lidar.min_range)
-        d, r = dirs[hit].astype(np.float64), ranges[hit, None].astype(np.float64)
-        # every voxel a noisy return could land in (±3 σ along the ray): floors and walls on voxel
-        # boundaries fill two layers of voxels when measured, so they do here too
-        spread = 3 * lidar.noise_sigma
-        points = world_T_lidar[:3, 3] + np.concatenate([d * (r - spread), d * r, d * (r + spread)])
-        voxels.add(points)
+    spread = 3 * lidar.noise_sigma
+
+    def look(chunk: np.ndarray) -> None:  # Embree and the voxel marking release the GIL: threads share the cores
+        for x, y, z in chunk:
+            ranges, _, world_T_lidar, dirs = sensor.cast(world, base_matrix(x, y, z, 0.0))
+            hit = np.isfinite(ranges) & (ranges >= lidar.min_range)
+            d, r = dirs[hit].astype(np.float64), ranges[hit, None].astype(np.float64)
+            # every voxel a noisy return could land in (±3 σ along the ray): floors and walls on voxel
+            # boundaries fill two layers of voxels when measured, so they do here too
+            voxels.add(world_T_lidar[:3, 3] + np.concatenate([d * (r - spread), d * r, d * (r + spread)]))
+
+    workers = workers or os.cpu_count() or 1
+    with ThreadPoolExecutor(workers) as pool:
+        list(pool.map(look, np.array_split(places, 8 * workers)))
     log.info("%s: %d reachable places at %.1f m, %d voxels", world.name, len(places), spacing, len(voxels))
     return len(voxels)
 
@@ -214,15 +241,22 @@ def world_digest(world: World, lidar: LidarSettings, vehicle: VehicleSettings, s
     return h.hexdigest()[:16]
 
 
+def explorable_cache(world: World, lidar: LidarSettings, vehicle: VehicleSettings, cache_dir: str | Path,
+                     spacing: float) -> Path:
+    return Path(cache_dir) / f"explorable_{world.name}_{world.seed}_{world_digest(world, lidar, vehicle, spacing)}.json"
+
+
 def explorable_volume(world: World, lidar: LidarSettings, vehicle: VehicleSettings, cache_dir: str | Path,
-                      spacing: float = 2.0) -> float:
+                      spacing: float = 0.5) -> float:
     """Ground-truth explorable volume (m³), cached on disk by world, seed, mesh and sensor/vehicle model."""
-    path = Path(cache_dir) / f"explorable_{world.name}_{world.seed}_{world_digest(world, lidar, vehicle, spacing)}.json"
+    path = explorable_cache(world, lidar, vehicle, cache_dir, spacing)
     if path.is_file():
         try:
             return float(json.loads(path.read_text())["explorable_volume"])
         except (ValueError, KeyError) as e:
             log.warning("ignoring unreadable cache %s: %s", path, e)
+    log.info("%s seed %d: computing the explorable volume from every reachable place %.1f m apart (once for "
+             "this world, seed and sensor: cached in %s)", world.name, world.seed, spacing, path.parent)
     count = explorable_voxels(world, lidar, vehicle, spacing)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"world": world.name, "seed": world.seed, "voxels": count,

@@ -85,9 +85,9 @@ class Navigator:
         self.grid.add(points_world, state.z)
         self._replan_if_blocked()
 
-    def add_hazards(self, points_world: np.ndarray) -> None:
-        """Keep-out cells from the semantic layer (mud the LiDAR sees as flat ground); replan across new ones."""
-        if self.grid.mark_hazards(np.asarray(points_world, float).reshape(-1, 3)[:, :2]):
+    def add_hazards(self, points_world: np.ndarray, size: float = 0.0) -> None:
+        """Keep-out squares from the semantic layer (mud the LiDAR sees as flat ground); replan across new ones."""
+        if self.grid.mark_hazards(np.asarray(points_world, float).reshape(-1, 3)[:, :2], size):
             self._replan_if_blocked()
 
     def _replan_if_blocked(self) -> None:

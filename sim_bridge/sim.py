@@ -89,7 +89,7 @@ class Simulator:
         self.nav = Navigator(c.nav, c.vehicle, (x, y), 1.0 / c.nav_status_rate_hz)
         explorable = 0.0
         if c.explorable_volume:
-            explorable = explorable_volume(self.world, c.lidar, c.vehicle, c.cache_dir)
+            explorable = explorable_volume(self.world, c.lidar, c.vehicle, c.cache_dir, c.explorable_spacing_m)
         self.metrics = MetricsTracker(self.world.name, explorable, self.world.bounds)
         self.time = 0.0
         self.steps = 0
@@ -125,7 +125,8 @@ class Simulator:
         if config.camera != old.camera:
             self.camera = Camera(config.camera)
             self._camera_due = _Schedule(config.camera.rate_hz, self.time + 1.0 / config.camera.rate_hz)
-        fixed = ("world", "seed", "physics_dt", "real_time_factor", "cache_dir", "explorable_volume")
+        fixed = ("world", "seed", "physics_dt", "real_time_factor", "cache_dir", "explorable_volume",
+                 "explorable_spacing_m")
         return [k for k in fixed if getattr(config, k) != getattr(old, k)] + (
             ["nav.window_m/cell_m"] if (config.nav.window_m, config.nav.cell_m) != (old.nav.window_m, old.nav.cell_m) else [])
 
@@ -139,7 +140,7 @@ class Simulator:
         return self._drain_status()
 
     def on_hazards(self, msg: HazardPoints) -> None:
-        self.nav.add_hazards(self._to_world(msg.points))
+        self.nav.add_hazards(self._to_world(msg.points), msg.cell)
 
     def on_odometry(self, msg: Odometry) -> None:
         """The robot's own estimate: goals and hazards come in its frame, and the navigation stack

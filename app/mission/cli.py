@@ -177,6 +177,23 @@ def prepare(args: argparse.Namespace, endpoint: str) -> tuple[MissionConfig, lis
     return mission, specs
 
 
+def explorable_before_start(sim_config: Path) -> None:
+    """The simulator's ground truth, computed here and cached, so that no service waits on it."""
+    from sim_bridge.config import SimConfig
+    from sim_bridge.metrics import explorable_cache, explorable_volume
+    from sim_bridge.worlds import load_world
+
+    c = SimConfig.load(sim_config)
+    if not c.explorable_volume:
+        return
+    world = load_world(c.world, c.seed)
+    if not explorable_cache(world, c.lidar, c.vehicle, c.cache_dir, c.explorable_spacing_m).is_file():
+        print(f"sge run: the explorable volume of {world.name} (seed {c.seed}), from every reachable place "
+              f"{c.explorable_spacing_m:g} m apart: once per world, seed and sensor, then from {c.cache_dir}",
+              file=sys.stderr, flush=True)
+    explorable_volume(world, c.lidar, c.vehicle, c.cache_dir, c.explorable_spacing_m)
+
+
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
     endpoint = f"{'tls' if args.tls else 'tcp'}/127.0.0.1:{free_port()}"
@@ -187,6 +204,7 @@ def main(argv: list[str]) -> int:
         return 2
     out = mission.results_dir
     shutil.rmtree(out / "state", ignore_errors=True)  # a new mission; saved state serves restarts within it
+    shutil.rmtree(mission.sim_results_dir, ignore_errors=True)  # so map.png never shows the last mission's
     (out / RECORDING).unlink(missing_ok=True)  # the last mission's, as its other results are replaced
     log_file = open(out / "services.log", "w")
 
@@ -204,6 +222,8 @@ def main(argv: list[str]) -> int:
         f"sge record, sge viz, sge replay: --connect {endpoint}"
     print(f"sge run: the mission's bus is {endpoint} ({tools})"
           + (f"; live view on ws://127.0.0.1:{args.viz}" if args.viz is not None else ""), file=sys.stderr)
+    if "sim_bridge" not in args.remote:
+        explorable_before_start(out / "config" / "sim_bridge.yaml")
     launcher = Launcher(specs, sink=sink)
     stop = StopRequest("sge run")
     launcher.start()

@@ -38,5 +38,10 @@ class MissionConfig(BaseModel):
         return self.lockstep != "off"
 
     @property
+    def sim_results_dir(self) -> Path:
+        """Where the simulator writes its own metrics, trajectory and explored voxels."""
+        return self.results_dir / "sim"
+
+    @property
     def label(self) -> str:
         return "+".join([self.planner, *self.ablations])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
+import zipfile
 from pathlib import Path
 
 import matplotlib
@@ -12,10 +14,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
 from app.mission.config import MissionConfig  # noqa: E402
 from app.mission.monitor import MissionRecord  # noqa: E402
+
+log = logging.getLogger("sge.mission")
 
 
 def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = None) -> dict:
@@ -68,8 +72,33 @@ def write_results(out: Path, mission: MissionConfig, record: MissionRecord, extr
         w.writerow(["t", "x", "y", "z"])
         w.writerows(record.trajectory)
     plot_volume(out / "explored_volume.png", record, mission)
-    plot_map(out / "map.png", record, mission, world_background(mission))
+    plot_map(out / "map.png", record, mission, world_background(mission), simulator_explored(mission.sim_results_dir))
     return result
+
+
+def simulator_explored(folder: Path):
+    """What the explored volume counts, seen from above: (columns (M, 2), voxels per column, voxel size),
+    from the simulator's results folder; None when it wrote none there or the file does not read."""
+    from sim_bridge.metrics import EXPLORED_FILE
+
+    path = folder / EXPLORED_FILE
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path) as data:
+            return data["columns"].reshape(-1, 2), data["counts"].ravel(), float(data["voxel"])
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as error:
+        log.warning("map.png without the simulator's explored voxels: %s does not read: %s", path, error)
+        return None
+
+
+def explored_raster(columns: np.ndarray, counts: np.ndarray, voxel: float):
+    """Voxels per column on a grid (x by y) and its extent in metres (left, right, bottom, top)."""
+    lo = columns.min(axis=0)
+    grid = np.zeros(columns.max(axis=0) - lo + 1)
+    grid[tuple((columns - lo).T)] = counts
+    (x0, y0), (x1, y1) = lo * voxel, (lo + grid.shape) * voxel
+    return grid, (x0, x1, y0, y1)
 
 
 def world_background(mission: MissionConfig):
@@ -100,15 +129,19 @@ def plot_volume(path: Path, record: MissionRecord, mission: MissionConfig) -> No
     plt.close(fig)
 
 
-def plot_map(path: Path, record: MissionRecord, mission: MissionConfig, background=None) -> None:
+def plot_map(path: Path, record: MissionRecord, mission: MissionConfig, background=None, explored=None) -> None:
     fig, ax = plt.subplots(figsize=(7, 7))
     if background is not None:
         image, extent = background
         ax.imshow(image, extent=extent, origin="lower", alpha=0.55)
+    handles = []
+    if explored is not None and len(explored[0]):
+        grid, extent = explored_raster(*explored)
+        ax.imshow(np.ma.masked_equal(grid.T, 0), extent=extent, origin="lower", cmap="Blues", vmin=0, alpha=0.7)
+        handles.append(Patch(color=plt.get_cmap("Blues")(0.7), label="explored (the simulator's voxels)"))
     if record.explored:
-        v = np.array(sorted(record.explored), dtype=float) * record.explored_voxel
-        ax.scatter(v[:, 0] + 0.5 * record.explored_voxel, v[:, 1] + 0.5 * record.explored_voxel, s=2,
-                   color="tab:blue", alpha=0.3, label="explored (supervisor)")
+        v = (np.array(sorted(record.explored), dtype=float) + 0.5) * record.explored_voxel
+        ax.scatter(v[:, 0], v[:, 1], s=1, color="purple", alpha=0.3, label="supervisor's explored region")
     if record.graph is not None and len(record.graph.edges):
         nodes = record.graph.nodes
         ax.add_collection(LineCollection(nodes[record.graph.edges][:, :, :2], colors="orange", linewidths=0.6))
@@ -120,8 +153,14 @@ def plot_map(path: Path, record: MissionRecord, mission: MissionConfig, backgrou
         ax.plot(tr[:, 1], tr[:, 2], color="green", lw=1.2, label="trajectory")
         ax.plot(tr[0, 1], tr[0, 2], "k^", label="start")
     ax.set_aspect("equal")
-    ax.set(xlabel="x (m)", ylabel="y (m)", title=f"{mission.label} on {mission.world} (red: taboo regions)")
-    ax.legend(loc="upper right", fontsize=7)
+    ax.set(xlabel="x (m)", ylabel="y (m)", title=map_title(record, mission))
+    ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, loc="upper right", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def map_title(record: MissionRecord, mission: MissionConfig) -> str:
+    taboo = len(record.taboo_seen)
+    regions = "no taboo regions" if taboo == 0 else f"{taboo} taboo region{'s' * (taboo > 1)} (red)"
+    return f"{mission.label} on {Path(mission.world).name}: {record.metrics.coverage:.1f} % explored, {regions}"

@@ -87,5 +87,5 @@ def run_values(mission: MissionConfig, spec: ServiceSpec, state_root: Path | Non
     if spec.keeps_state:
         values["state_dir"] = None if state_root is None else str(state_root / spec.name)
     if spec.writes_results:
-        values["results_dir"] = str(mission.results_dir / "sim")  # beside the mission's own metrics.json
+        values["results_dir"] = str(mission.sim_results_dir)
     return values

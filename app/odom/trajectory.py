@@ -37,21 +37,24 @@ def kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
     return u @ np.diag([1.0, 1.0, d]) @ vt
 
 
-def rotation_vectors(poses: np.ndarray) -> np.ndarray:
+def body_motions(poses: np.ndarray) -> np.ndarray:
+    """Each step's rotation vector and translation in the sensor's own frame, (2 (N - 1), 3): both turn
+    with the sensor's mounting. A ground robot turns about one axis only, so the rotations alone leave
+    the mounting free about it; the translations (mostly forward) fix it."""
     from scipy.spatial.transform import Rotation
 
     relative = np.linalg.inv(poses[:-1]) @ poses[1:]
-    return Rotation.from_matrix(relative[:, :3, :3]).as_rotvec()
+    return np.vstack([Rotation.from_matrix(relative[:, :3, :3]).as_rotvec(), relative[:, :3, 3]])
 
 
 def align(estimate: np.ndarray, truth: np.ndarray, other_frame: bool) -> np.ndarray:
     """The estimate in the truth's frame. By default both start at the same pose (drift from the start);
-    ``other_frame``: the truth is another sensor's, so the sensor rotation is found from the relative
-    rotations and the trajectory is fitted (rotation and offset) to the truth's positions."""
+    ``other_frame``: the truth is another sensor's, so the sensor rotation is found from the steps'
+    motions and the trajectory is fitted (rotation and offset) to the truth's positions."""
     if not other_frame:
         return truth[0] @ np.linalg.inv(estimate[0]) @ estimate
     x = np.eye(4)
-    x[:3, :3] = kabsch(rotation_vectors(estimate), rotation_vectors(truth))
+    x[:3, :3] = kabsch(body_motions(estimate), body_motions(truth))
     est = estimate @ np.linalg.inv(x)
     est = np.linalg.inv(est[0]) @ est
     gt = np.linalg.inv(truth[0]) @ truth

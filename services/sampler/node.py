@@ -44,6 +44,7 @@ class SamplerNode(Node):
         super().__init__(bus, config)
         warm_up(config)  # compile or load the kernels now, not on the first frame
         self.sampler = Sampler(config)
+        self.redo: tuple[float, dict] | None = None  # (stamp, RNG state before it) of the last frame drawn
         self.frames = self._restore()  # frames drawn for this mission, by this sampler and those before it
         self.poses = PoseBuffer(config.pose_buffer)
         self.camera: CameraInfo | None = None
@@ -62,24 +63,36 @@ class SamplerNode(Node):
         if self.config.state_dir is None:
             return 0
         try:
-            frames = load_rng(self.sampler.rng, self.config.seed, self.config.state_dir)
+            restored = load_rng(self.sampler.rng, self.config.seed, self.config.state_dir)
         except CorruptState as e:
             self.counters[f"state_rejected.{e.reason}"] += 1
             aside = move_aside(self.config.state_dir / STATE_FILE)
             self.log.warning("drawing from the seed: rejected state file (%s, %s): %s", e.reason,
                              f"moved to {aside.name}" if aside else "could not be moved aside", e)
             return 0
-        if frames is not None:
-            self.counters["state_restored"] += 1
-            self.log.info("restored the RNG after %d frames from %s", frames, self.config.state_dir / STATE_FILE)
-        return frames or 0
+        if restored is None:
+            return 0
+        self.counters["state_restored"] += 1
+        self.log.info("restored the RNG after %d frames from %s", restored.frames, self.config.state_dir / STATE_FILE)
+        if restored.before_last is not None:
+            self.redo = (restored.last_stamp, restored.before_last)
+        return restored.frames
 
-    def _save(self) -> None:
+    def _redraw(self, stamp: float) -> dict:
+        """The RNG's state before this frame; the one before it was drawn last time, if it comes again."""
+        redo, self.redo = self.redo, None
+        if redo is not None and redo[0] == stamp:
+            self.sampler.rng.bit_generator.state = redo[1]
+            self.frames -= 1
+            self.counters["frames_redrawn"] += 1
+        return self.sampler.rng.bit_generator.state
+
+    def _save(self, stamp: float, before: dict) -> None:
         self.frames += 1
         if self.config.state_dir is None:
             return
         try:
-            save_rng(self.sampler.rng, self.config.seed, self.frames, self.config.state_dir)
+            save_rng(self.sampler.rng, self.config.seed, self.frames, self.config.state_dir, stamp, before)
         except OSError as e:
             self.count("state_save_failed", "could not save the RNG's state: %s", e)
 
@@ -131,6 +144,7 @@ class SamplerNode(Node):
         if self.camera is None:
             self._drop("no_camera_info", labels.stamp, "no camera info yet")
             return
+        before = self._redraw(labels.stamp)
         try:
             with self.timings.stage("select"):
                 selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera)
@@ -138,7 +152,7 @@ class SamplerNode(Node):
             self._drop(e.reason, labels.stamp, str(e))
             return
         finally:
-            self._save()
+            self._save(labels.stamp, before)
         self._note_inputs(selection, labels)
         header = Header(stamp=labels.stamp, frame_id="world", seq=labels.header.seq)
         if self.config.debug:

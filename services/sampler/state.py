@@ -1,9 +1,12 @@
 """The sampler's one piece of state: where its seeded RNG is. Saved after each frame it draws from, so a
-sampler restarted mid-mission draws what the one it replaces would have (not the seed's first draws)."""
+sampler restarted mid-mission draws what the one it replaces would have (not the seed's first draws).
+The state before that frame is kept too, with the frame's stamp: a sampler killed after drawing but
+before the frame's step was done is handed the same frame again, and draws it as the first one did."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,14 +17,22 @@ STATE_FILE = "sampler.rng.json"
 VERSION = 1
 
 
-def save_rng(rng: np.random.Generator, seed: int, frames: int, folder: Path) -> None:
-    state = {"version": VERSION, "seed": seed, "frames": frames, "rng": rng.bit_generator.state}
+@dataclass(frozen=True)
+class Restored:
+    frames: int  # frames drawn for this mission
+    last_stamp: float | None  # the last one's stamp, and the RNG's state before it
+    before_last: dict | None
+
+
+def save_rng(rng: np.random.Generator, seed: int, frames: int, folder: Path, stamp: float, before: dict) -> None:
+    state = {"version": VERSION, "seed": seed, "frames": frames, "rng": rng.bit_generator.state,
+             "last_stamp": stamp, "before_last": before}
     replace_file(folder / STATE_FILE, json.dumps(state), fsync=False)  # a frame's draw: cheap, not precious
 
 
-def load_rng(rng: np.random.Generator, seed: int, folder: Path) -> int | None:
-    """Put ``rng`` where the saved one was; the frames it had drawn for, or None when nothing is saved
-    for this seed. CorruptState on a file that does not restore."""
+def load_rng(rng: np.random.Generator, seed: int, folder: Path) -> Restored | None:
+    """Put ``rng`` where the saved one was; None when nothing is saved for this seed. CorruptState on a
+    file that does not restore."""
     path = folder / STATE_FILE
     try:
         state = json.loads(path.read_text())
@@ -36,11 +47,16 @@ def load_rng(rng: np.random.Generator, seed: int, folder: Path) -> int | None:
         raise CorruptState(f"seed {saved_seed!r} and frames {frames!r} are not both counts")
     if saved_seed != seed:
         return None  # another mission's (or a reconfigured seed's)
+    stamp, before = state.get("last_stamp"), state.get("before_last")
     try:
+        if before is not None:
+            type(rng.bit_generator)().state = before  # checked now, used only if that frame comes again
         rng.bit_generator.state = state["rng"]
     except (KeyError, TypeError, ValueError, OverflowError) as e:
         raise CorruptState(f"not a {type(rng.bit_generator).__name__} state: {e!r}") from e
-    return frames
+    if before is not None and not (isinstance(stamp, (int, float)) and np.isfinite(stamp)):
+        raise CorruptState(f"last frame's stamp {stamp!r} is not a number")
+    return Restored(frames, stamp, before)
 
 
 def is_count(value) -> bool:

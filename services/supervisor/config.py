@@ -22,6 +22,12 @@ class SupervisorConfig(ServiceSettings):
     # stands for this long so that the validator sees it and the same waypoint is not resent at once.
     taboo_min_duration_s: float = Field(30.0, ge=0)
     taboo_max_duration_s: float | None = Field(None, gt=0)  # optional cap; None = the paper's formula
+    # The cube narrows to the free space around its goal (a doorway's width, not the rooms beside it),
+    # down to a cube of this side.
+    taboo_min_side: float = Field(1.0, gt=0)  # m
+    # Before completion, regions that may shut off the rest of the site are lifted (each place once)
+    # and the robot looks around again; false: complete with them standing.
+    taboo_lift_before_complete: bool = True
 
     # Explored region: voxels holding registered-scan points near the robot.
     explored_radius: float = Field(3.0, gt=0)  # m

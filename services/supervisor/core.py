@@ -21,7 +21,7 @@ from services.supervisor.idle import IdleBehaviour
 from services.supervisor.mission import MissionState
 from services.supervisor.outbox import Outbox
 from services.supervisor.policy import Action, Event, State, transition
-from services.supervisor.taboo import taboo_duration
+from services.supervisor.taboo import fitted_half_size, taboo_duration
 
 CLOCK_RESET_TOLERANCE_S = 5.0  # stamps this far behind ``now`` mean a new run (a restarted simulator)
 
@@ -46,8 +46,9 @@ class Supervisor:
             A.SEND_LOOK: idle.send_look, A.END_LOOK: idle.end_look, A.ABORT_LOOK: idle.abort_look,
             A.START_REVISIT: idle.start_revisit, A.END_REVISIT: idle.end_revisit,
             A.FAIL_REVISIT: idle.fail_revisit, A.ABORT_REVISIT: idle.abort_revisit,
-            A.DECLARE_COMPLETE: idle.declare_complete,
+            A.LIFT_TABOO: self._lift_taboo, A.DECLARE_COMPLETE: idle.declare_complete,
         }
+        self.last_scan: np.ndarray | None = None  # the newest registered scan, to fit taboo cubes
 
     def reconfigure(self, config: SupervisorConfig) -> None:
         """Thresholds apply from now on; a new voxel size restarts the explored set (announced in full)."""
@@ -90,7 +91,8 @@ class Supervisor:
         if centre is None:
             raise InvalidInput("registered scan before any robot position")
         skipped = m.explored.skipped
-        fresh = m.explored.add_scan(np.asarray(points), centre)
+        self.last_scan = np.asarray(points)
+        fresh = m.explored.add_scan(self.last_scan, centre)
         if m.explored.skipped > skipped:
             self.counters["explored_out_of_range"] += m.explored.skipped - skipped
         if len(fresh):
@@ -236,9 +238,17 @@ class Supervisor:
             t_remaining = m.active.remaining_time(m.robot, cfg.nominal_speed)
             duration = taboo_duration(m.active.t_planned, t_remaining, cfg.taboo_c, cfg.taboo_min_duration_s,
                                       cfg.taboo_max_duration_s)
-            m.taboo.add(m.target.array(), cfg.taboo_volume, m.now, duration)
+            target = m.target.array()
+            half = fitted_half_size(target, self.last_scan, cfg.taboo_volume ** (1 / 3) / 2, cfg.taboo_min_side / 2)
+            m.taboo.add(target, half, m.now, duration)
             self.out.taboo_changed = True
         self._finish("failed")
+
+    def _lift_taboo(self) -> None:
+        m = self.mission
+        self.counters["taboo_lifted"] += m.taboo.lift()
+        m.looks, m.waiting_since = 0, m.now
+        self.out.taboo_changed = self.out.persist_now = True
 
     def _finish(self, outcome: str) -> None:
         m, target = self.mission, self.mission.target

@@ -2,7 +2,8 @@
 
 The camera sees only ahead, so "no valid waypoint" at one place and heading does not mean the mission is
 done: first turn in place (look around), then drive the relocation graph to the nearest traversed place
-that was never looked around from and look there, and only then declare completion.
+that was never looked around from and look there, then lift the taboo regions that may shut off the
+rest of the site and look again, and only then declare completion.
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ class IdleBehaviour:
                 self.host.fire(Event.REVISIT)
                 return
         if idle >= cfg.completion_idle_s:
-            self.host.fire(Event.IDLE_TIMEOUT)
+            lift = cfg.taboo_lift_before_complete and m.taboo.liftable()
+            self.host.fire(Event.TABOO_STANDS if lift else Event.IDLE_TIMEOUT)
 
     def send_look(self) -> None:
         m = self.mission
@@ -96,3 +98,5 @@ class IdleBehaviour:
         m = self.mission
         idle_s = self.host.config.completion_idle_s
         m.reason = f"no valid waypoint for {idle_s:g} s, after looking around from {len(m.looked)} place(s)"
+        if lifted := self.host.counters["taboo_lifted"]:
+            m.reason += f" and lifting {lifted} taboo region{'s' * (lifted > 1)}"

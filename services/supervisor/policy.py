@@ -32,6 +32,7 @@ class Event(StrEnum):
     LOOK = "look"  # waiting with no pending waypoint for look_around_after_s, turns left to try
     REVISIT = "revisit"  # no turns left here, and a traversed place has not been looked around from
     IDLE_TIMEOUT = "idle_timeout"  # waiting with no pending waypoint for completion_idle_s, nothing to revisit
+    TABOO_STANDS = "taboo_stands"  # as IDLE_TIMEOUT, but taboo regions stand that were never lifted
 
 
 class Action(StrEnum):
@@ -48,6 +49,7 @@ class Action(StrEnum):
     END_REVISIT = "end_revisit"  # the place counts as looked around from, reached or not
     FAIL_REVISIT = "fail_revisit"  # forget the failed leg's edge
     ABORT_REVISIT = "abort_revisit"  # cancel, forget the leg's edge
+    LIFT_TABOO = "lift_taboo"  # drop those regions and look around again
     DECLARE_COMPLETE = "declare_complete"
 
 
@@ -60,6 +62,7 @@ TRANSITIONS: dict[tuple[State, Event], tuple[State, Action]] = {
     (S.WAITING, E.LOOK): (S.LOOKING, A.SEND_LOOK),
     (S.WAITING, E.REVISIT): (S.REVISITING, A.START_REVISIT),
     (S.WAITING, E.IDLE_TIMEOUT): (S.COMPLETE, A.DECLARE_COMPLETE),
+    (S.WAITING, E.TABOO_STANDS): (S.WAITING, A.LIFT_TABOO),
     (S.LOOKING, E.REACHED): (S.WAITING, A.END_LOOK),
     (S.LOOKING, E.FAILED): (S.WAITING, A.END_LOOK),
     (S.LOOKING, E.EXPIRED): (S.WAITING, A.ABORT_LOOK),

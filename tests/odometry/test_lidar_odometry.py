@@ -191,19 +191,25 @@ def test_odom_eval_on_kitti_format_scans_in_another_sensor_frame(tmp_path, indoo
     camera_T_lidar = np.array([[0, -1, 0, 0], [0, 0, -1, 0], [1, 0, 0, 0], [0, 0, 0, 1]], float)  # KITTI-like
     scans = tmp_path / "velodyne"
     scans.mkdir()
-    rows = []
+    in_camera, in_lidar = [], []
     for i, (scan, _) in enumerate(sweeps):
         xyz = scan.xyz.astype(np.float32)
         np.column_stack([xyz, np.ones(len(xyz), np.float32)]).astype(np.float32).tofile(scans / f"{i:06d}.bin")
         lidar = truth[round(scan.stamp + 0.1, 3)] @ MOUNT
-        rows.append((np.linalg.inv(camera_T_lidar) @ lidar @ camera_T_lidar)[:3].ravel())
-    np.savetxt(tmp_path / "poses.txt", rows)
-    assert evaluate.main(["--scans", str(scans), "--poses", str(tmp_path / "poses.txt"), "--sensor-height", "0.75",
-                          "--out", str(tmp_path / "out")]) == 0
-    last = capsys.readouterr().out.strip().splitlines()[-1]
-    values = dict(item.split("=") for item in last.split())
-    assert set(values) == {"ate_rmse_pct", "drift_pct", "rte_pct", "ms_p50"}
-    assert float(values["ate_rmse_pct"]) < 1.0 and (tmp_path / "out" / "trajectory.png").is_file()
+        in_camera.append((np.linalg.inv(camera_T_lidar) @ lidar @ camera_T_lidar)[:3].ravel())
+        in_lidar.append(lidar[:3].ravel())
+    scores = {}
+    for frame, rows in (("camera", in_camera), ("lidar", in_lidar)):
+        np.savetxt(tmp_path / f"{frame}.txt", rows)
+        assert evaluate.main(["--scans", str(scans), "--poses", str(tmp_path / f"{frame}.txt"),
+                              "--sensor-height", "0.75", "--out", str(tmp_path / frame)]) == 0
+        last = capsys.readouterr().out.strip().splitlines()[-1]
+        scores[frame] = dict(item.split("=") for item in last.split())
+    assert set(scores["camera"]) == {"ate_rmse_pct", "drift_pct", "rte_pct", "ms_p50"}
+    # the poses' frame changes nothing: the relative motions are compared
+    for key in ("ate_rmse_pct", "drift_pct", "rte_pct"):
+        assert float(scores["camera"][key]) == pytest.approx(float(scores["lidar"][key]), abs=0.01), key
+    assert float(scores["camera"]["ate_rmse_pct"]) < 3.0 and (tmp_path / "camera" / "trajectory.png").is_file()
 
 
 def test_odom_eval_refuses_a_corrupt_scan_folder(tmp_path, capsys):

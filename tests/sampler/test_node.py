@@ -1,5 +1,7 @@
 """SamplerNode on the in-memory bus: pairing, pose lookup, publishing, reconfiguration, bad inputs."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -257,13 +259,16 @@ def test_labels_older_than_the_newest_depth_image_are_dropped_as_stale():
     assert rig.counters["dropped.stale_labels"] == 1
 
 
+def drawn(*stamps, **config) -> Rig:
+    rig = Rig(m=5, **config)
+    for stamp in stamps:
+        rig.frame(stamp)
+    return rig
+
+
 def test_a_restarted_sampler_draws_what_the_one_it_replaces_would_have(tmp_path):
-    undisturbed = Rig(m=5)
-    for stamp in (1.0, 2.0, 3.0):
-        undisturbed.frame(stamp)
-    first = Rig(m=5, state_dir=tmp_path)
-    first.frame(1.0)
-    first.frame(2.0)
+    undisturbed = drawn(1.0, 2.0, 3.0)
+    drawn(1.0, 2.0, state_dir=tmp_path)
     restarted = Rig(m=5, state_dir=tmp_path)  # as after kill -9: nothing but the state file carried over
     restarted.frame(3.0)
     assert restarted.counters["state_restored"] == 1 and restarted.node.frames == 3
@@ -271,6 +276,15 @@ def test_a_restarted_sampler_draws_what_the_one_it_replaces_would_have(tmp_path)
     fresh = Rig(m=5, state_dir=tmp_path / "other", seed=0)
     fresh.frame(3.0)
     assert not np.array_equal(fresh.candidates[-1].pixels, undisturbed.candidates[-1].pixels)  # the seed's first draw
+
+
+def test_a_sampler_killed_before_its_frame_was_done_draws_that_frame_again_as_it_did(tmp_path):
+    undisturbed = drawn(1.0, 2.0, 3.0)
+    drawn(1.0, 2.0, state_dir=tmp_path)  # 2.0 drawn and saved, but killed before its step was done
+    restarted = drawn(2.0, 3.0, state_dir=tmp_path)  # so 2.0 comes again
+    assert restarted.counters["frames_redrawn"] == 1 and restarted.node.frames == 3
+    for got, want in zip(restarted.candidates, undisturbed.candidates[1:], strict=True):
+        assert np.array_equal(got.pixels, want.pixels)
 
 
 @pytest.mark.parametrize("text", ["{", '{"version": 1}', '{"version": 1, "seed": 0, "frames": 2, "rng": {"x": 1}}',
@@ -282,6 +296,15 @@ def test_a_sampler_state_that_does_not_restore_is_moved_aside_and_the_seed_drawn
     assert [p.name.split(".bad-")[0] for p in tmp_path.iterdir() if ".bad-" in p.name] == ["sampler.rng.json"]
     rig.frame(1.0)
     assert len(rig.candidates) == 1 and (tmp_path / "sampler.rng.json").exists()
+
+
+@pytest.mark.parametrize("damage", [{"before_last": {"y": 2}}, {"last_stamp": "soon"}])
+def test_a_sampler_state_whose_last_frame_does_not_restore_is_moved_aside(tmp_path, damage):
+    Rig(m=5, state_dir=tmp_path).frame(1.0)
+    path = tmp_path / "sampler.rng.json"
+    path.write_text(json.dumps(json.loads(path.read_text()) | damage))
+    rig = Rig(m=5, state_dir=tmp_path)
+    assert sum(n for k, n in rig.counters.items() if k.startswith("state_rejected.")) == 1 and rig.node.frames == 0
 
 
 def test_a_sampler_state_of_another_seed_is_not_taken(tmp_path):

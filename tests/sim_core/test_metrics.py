@@ -80,3 +80,24 @@ def test_dense_and_sparse_voxel_stores_count_alike():
         sparse.add(chunk)
     assert dense.grid is not None and len(dense.keys) > 0  # points beyond the bounds fall back to keys
     assert len(dense) == len(sparse) == len(np.unique(np.floor(points / 0.5), axis=0))
+
+
+def test_explored_columns_hold_every_voxel_once(tmp_path):
+    from sim_bridge.metrics import EXPLORED_FILE, VoxelSet
+
+    rng = np.random.default_rng(6)
+    points = rng.uniform(-4, 4, (3000, 3))
+    dense, sparse = VoxelSet(np.array([[-2.0, -2.0, -2.0], [2.0, 2.0, 2.0]])), VoxelSet()
+    dense.add(points)
+    sparse.add(points)
+    columns, counts = dense.columns()
+    assert counts.sum() == len(dense)
+    other_columns, other_counts = sparse.columns()
+    assert (columns == other_columns).all() and (counts == other_counts).all()
+    want = np.unique(np.floor(points[:, :2] / 0.5).astype(int), axis=0)
+    assert (columns == want).all()
+    metrics = MetricsTracker("random")
+    metrics.voxels = dense
+    metrics.write(tmp_path, metrics.snapshot(1.0, 0, 0))
+    with np.load(tmp_path / EXPLORED_FILE) as data:
+        assert (data["columns"] == columns).all() and data["counts"].sum() * 0.5**3 == metrics.explored_volume

@@ -100,7 +100,8 @@ def test_hazard_points_off_the_window_or_not_finite_are_ignored(tmp_path, box):
     assert not grid.hazard.any()
     sim.on_hazards(HazardPoints(points=np.array([[2.1, -5.1, 0.0]]), cell=0.25))
     i, j = grid.to_index((2.1, -5.1))
-    assert grid.hazard.sum() == 1 and grid.hazard[i, j] and grid.obstacles()[i, j]
+    assert grid.hazard.sum() == round(0.25 / grid.cell) ** 2  # the whole 0.25 m square it stands for
+    assert grid.hazard[i, j] and grid.obstacles()[i, j]
 
 
 def test_a_robot_standing_in_a_hazard_drives_out_of_it(tmp_path):
@@ -136,7 +137,7 @@ def test_look_goal_without_a_heading_fails_with_a_reason(tmp_path, box):
 
 def _grid_with(heights) -> HeightGrid:
     """A 20 m grid whose cells get returns at heights(x, y), one return every 5 cm."""
-    grid = HeightGrid(NavSettings(window_m=20.0), 0.3, (0.0, 0.0))
+    grid = HeightGrid(NavSettings(window_m=20.0, cell_m=0.25), 0.3, (0.0, 0.0))  # cells the slope fills
     xs = np.arange(-9.9, 9.9, 0.05)
     x, y = (a.ravel() for a in np.meshgrid(xs, xs))
     grid.add(np.column_stack([x, y, heights(x, y)]), 0.0)

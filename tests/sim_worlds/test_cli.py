@@ -8,6 +8,9 @@ from PIL import Image
 
 from sim_bridge import cli
 
+from .conftest import built
+from .test_mesh_wrong import write
+
 
 def test_view_world_writes_topdown_and_camera_triple(tmp_path, capsys):
     assert cli.main(["view", "--world", "box", "--out", str(tmp_path)]) == 0
@@ -26,6 +29,17 @@ def test_view_mesh_prints_its_class_areas(tmp_path, capsys, meshes):
     printed = capsys.readouterr().out
     assert "up axis Z" in printed and "ground" in printed
     assert (tmp_path / "obstacle_world_topdown.png").is_file()
+
+
+def test_view_mesh_prints_why_it_chose_the_up_axis_and_the_labels(tmp_path, capsys):
+    path = tmp_path / "mine.dae"
+    write(built("mine"), "+Y", path, "Mine_doors")
+    assert cli.main(["view", "--mesh", str(path), "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "up axis Y (the file says Z, but the data are flat along Y" in printed
+    assert "name 'Mine_doors' says door: it holds 100% of the site's floor, refused, labelled by shape" in printed
+    assert cli.main(["view", "--mesh", str(path), "--up-axis", "z", "--out", str(tmp_path)]) == 0
+    assert "up axis Z (argument)" in capsys.readouterr().out
 
 
 def test_view_missing_or_empty_mesh_is_an_error_not_a_crash(tmp_path, capsys):

@@ -63,7 +63,7 @@ BAD_TEXT = {
     "robot 2.6e188": (robot_x(2.6e188), "invalid"),
     "target 2.6e188": (damaged(lambda s: s["target"]["position"].__setitem__(0, 2.6e188)), "invalid"),
     "graph node 2.6e188": (damaged(lambda s: s["graph"]["positions"][0].__setitem__(1, 2.6e188)), "invalid"),
-    "taboo centre NaN": (damaged(lambda s: s["taboo"][0]["centre"].__setitem__(2, float("nan"))), "invalid"),
+    "taboo centre NaN": (damaged(lambda s: s["taboo"]["entries"][0]["centre"].__setitem__(2, float("nan"))), "invalid"),
     "edge to no node": (damaged(lambda s: s["graph"]["edges"].append([0, 999, 1.0])), "invalid"),
     "voxels as floats": (damaged(lambda s: s["explored"]["voxels"].append([0.5, 0, 0])), "invalid"),
     "unknown state": (damaged(lambda s: s.update(state="dancing")), "invalid"),

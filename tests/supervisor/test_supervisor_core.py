@@ -348,3 +348,43 @@ def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
     with pytest.raises(ClockWentBack):
         sup.observe_odom(sup.mission.now - 60.0, np.zeros(3))
     assert sup.mission.state is State.NAVIGATING and sup.mission.active.goal_id == 1 and sup.mission.visited == sup.mission.failed == 0
+
+
+def test_taboo_regions_are_lifted_once_before_completion_and_a_second_failure_there_stands():
+    sup = make(completion_idle_s=20.0, revisit_spacing=0.0, look_around_turns=0, taboo_min_duration_s=1000.0)
+    sup.observe_plan(plan([8, 0, 0]))
+    sup.observe_nav_status(status(1, "failed", 2.0))  # a taboo region that would outlast the mission
+    sup.observe_plan(plan())
+    sup.observe_odom(22.0, np.zeros(3))
+    assert sup.mission.state is State.WAITING and len(sup.mission.taboo) == 0  # lifted, not complete
+    assert sup.counters["taboo_lifted"] == 1 and sup.take().taboo_changed
+    sup.observe_plan(plan([8.5, 0, 0], ids=[2]))  # the place is tried again and fails again
+    sup.observe_nav_status(status(2, "failed", 23.0))
+    sup.observe_plan(plan())
+    assert sup.mission.taboo.entries[0].retried and not sup.mission.taboo.liftable()
+    sup.observe_odom(43.0, np.zeros(3))
+    progress = sup.mission.progress()
+    assert progress.complete and progress.taboo_regions == 1 and progress.reason.endswith("and lifting 1 taboo region")
+
+
+def test_taboo_regions_may_stand_at_completion_by_configuration():
+    sup = make(completion_idle_s=20.0, revisit_spacing=0.0, look_around_turns=0, taboo_min_duration_s=1000.0,
+               taboo_lift_before_complete=False)
+    sup.observe_plan(plan([8, 0, 0]))
+    sup.observe_nav_status(status(1, "failed", 2.0))
+    sup.observe_plan(plan())
+    sup.observe_odom(22.0, np.zeros(3))
+    assert sup.mission.progress().complete and len(sup.mission.taboo) == 1
+
+
+def test_a_goal_that_fails_in_a_doorway_bans_the_doorway_not_the_rooms():
+    sup = make(taboo_volume=64.0, taboo_min_side=1.0)
+    jambs = np.array([[10.0, y, h] for y in (-0.45, 0.45) for h in (0.5, 1.0)])  # a 0.9 m doorway at x = 10
+    floor = np.array([[x, 0.0, 0.0] for x in np.arange(0, 12, 0.5)])  # ground returns do not narrow it
+    sup.observe_scan(0.5, np.vstack([jambs, floor]), np.zeros(3))
+    sup.observe_plan(plan([10, 0, 0]))
+    sup.observe_nav_status(status(1, "failed", 2.0))
+    assert sup.mission.taboo.entries[0].half_size == pytest.approx(0.5)  # the side floor: 1 m
+    sup.observe_plan(plan([30, 0, 0], ids=[2]))  # in the open, far from every return
+    sup.observe_nav_status(status(2, "failed", 3.0))
+    assert sup.mission.taboo.entries[1].half_size == pytest.approx(2.0)  # the 4 m cube of 64 m³

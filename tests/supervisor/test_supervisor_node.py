@@ -189,7 +189,7 @@ def test_restarted_supervisor_resumes_with_identical_state(tmp_path):
     h = Harness(state_dir=tmp_path)
     run_mission_until_restart(h)
     before = to_state(h.node.mission)
-    assert before["visited"] == 1 and before["failed"] == 1 and len(before["taboo"]) == 1
+    assert before["visited"] == 1 and before["failed"] == 1 and len(before["taboo"]["entries"]) == 1
     assert json.loads(state_path(tmp_path).read_text())["goal_counter"] == before["goal_counter"]
     active = h.node.mission.active.goal_id
     h.bus.close()  # killed: its subscriptions vanish

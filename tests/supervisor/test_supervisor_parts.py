@@ -1,3 +1,5 @@
+import json
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -22,15 +24,27 @@ def test_taboo_duration_cap():
     assert taboo_duration(100.0, 0.0, 1.0, minimum=30.0, maximum=600.0) == 600.0
 
 
-def test_taboo_cube_from_volume_and_expiry_in_message_time():
+def test_taboo_cube_expires_in_message_time():
     store = TabooStore()
-    entry = store.add(np.array([1.0, 2.0, 0.0]), volume=64.0, now=100.0, duration=40.0)
+    entry = store.add(np.array([1.0, 2.0, 0.0]), half_size=2.0, now=100.0, duration=40.0)
     assert entry.half_size == pytest.approx(2.0)
     assert entry.expires == 140.0
     assert not store.prune(139.9) and len(store) == 1
     assert store.prune(140.0) and len(store) == 0
     msg = store.message(140.0)
     assert msg.centres.shape == (0, 3) and msg.expires.shape == (0,)
+
+
+def test_taboo_state_keeps_lifted_places_and_reads_the_older_list_of_entries():
+    store = TabooStore()
+    store.add(np.array([1.0, 2.0, 0.0]), half_size=1.0, now=0.0, duration=100.0)
+    assert store.lift() == 1 and len(store) == 0
+    again = store.add(np.array([1.5, 2.0, 0.0]), half_size=1.0, now=5.0, duration=100.0)
+    assert again.retried and not store.liftable() and store.lift() == 0 and len(store) == 1
+    restored = TabooStore.from_state(json.loads(json.dumps(store.to_state())))
+    assert restored.entries == store.entries and restored.lifted == [(1.0, 2.0, 0.0)]
+    older = TabooStore.from_state([{"centre": [0, 0, 0], "half_size": 2.0, "created": 1.0, "expires": 31.0}])
+    assert len(older) == 1 and older.liftable() and older.lifted == []
 
 
 def random_graph(seed: int) -> TraversedGraph:

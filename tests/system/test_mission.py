@@ -7,11 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.mission.config import MissionConfig
 from app.mission.memory import run_in_memory
-from app.mission.report import summary
+from app.mission.report import simulator_explored, summary
 
 WORLD, SEED, BUDGET = "box", 0, 480.0  # completes in about 375 s (it looks around from places 3 m apart)
 COVERAGE_TOLERANCE = 10.0  # percentage points: free-running, Zenoh runs are not bit-identical (wall-clock timing)
@@ -31,6 +32,10 @@ def test_free_running_distributed_mission_completes_like_the_in_memory_run(tmp_p
         assert (results / name).stat().st_size > 0, name
     assert zenoh["transport"] == "zenoh"
     assert zenoh["complete"], zenoh["end"]
+    columns, _, voxel = simulator_explored(results / "sim")  # what map.png draws as explored
+    centres = (columns + 0.5) * voxel
+    assert (np.abs(centres) < 10).all(axis=1).sum() >= 0.95 * (20 / voxel) ** 2  # the whole box floor
+    assert (np.abs(centres) < 11).all()  # and nothing beyond its walls
 
     mission = MissionConfig(world=WORLD, seed=SEED, budget_s=BUDGET, results_dir=tmp_path / "memory")
     memory = summary(mission, run_in_memory(mission))
