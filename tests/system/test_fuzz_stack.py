@@ -34,8 +34,10 @@ BURST, PAUSE_S = 26, 0.004  # puts between pauses: about 10 s for 26 keys x 1000
 DIAGNOSTICS_S = 0.5
 RSS_FACTOR, RSS_SLACK_KB = 1.5, 50 * 1024
 # Sent on each sensor key after the flood: the sample its ring keeps, so a busy service that decoded
-# none of the damaged ones before they were overwritten still meets an undecodable one.
+# none of the damaged ones before they were overwritten still meets an undecodable one. It is sent with
+# congestion control BLOCK: a queue still full of the flood must not drop it.
 LAST, LAST_PAUSE_S = b"\xff not an SGE message", 1.0
+LAST_QOS = dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.DATA)
 BY_PATH = {t.path: t for t in TOPICS}
 # What real publishers use (sge.bus.session): sensor samples may be dropped, control ones never.
 QOS = {
@@ -197,7 +199,7 @@ def test_every_service_survives_a_seeded_flood_of_damaged_messages_on_every_key_
         time.sleep(LAST_PAUSE_S)
         for key, path in keys:
             if BY_PATH[path].stream is Stream.SENSOR:
-                publishers[key].put(LAST)
+                bus.session.put(key, LAST, **LAST_QOS)
         fuzz_s = time.monotonic() - started
 
         def drops(counters, name, path):
