@@ -9,12 +9,11 @@ margin, else its positive end); a claimed axis is turned over only when twice as
 Classes. By shape first: a face within 30° of up is ground when it has ``HEADROOM`` above it, else wall
 (a floor under a table or a shelf); a face within 30° of down is ceiling when ``HEADROOM`` or more
 above a surface, else ground (the underside of a slab, of terrain, of something a robot cannot pass
-under); anything steeper is wall. A name's class
-(``mesh_import.class_from_names``) labels all of its part's faces only when the part's shape fits the
-class: a floor class needs half the part's area shaped as ground (floor, or a slab's underside); any
-other class needs the part to be less than half floor (facing up with headroom) and to hold under a
-quarter of the site's floor. So a single
-geometry that holds a whole site and is named after one of its pieces is labelled by shape.
+under); anything steeper is wall. A name's class (``mesh_import``'s keyword rule) labels all of its
+part's faces only when the part's shape fits the class: a floor class needs half the part's area shaped
+as ground; any other class needs the part to be less than half floor (facing up with headroom) and to
+hold under a quarter of the site's floor. So a single geometry that holds a whole site and is named
+after one of its pieces is labelled by shape.
 """
 
 from __future__ import annotations
