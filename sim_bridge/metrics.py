@@ -21,6 +21,7 @@ from numba import njit
 
 from schemas import Header, SimMetrics
 from schemas.classes import CLASSES
+from schemas.voxels import pack, unpack
 from sim_bridge.config import LidarSettings, VehicleSettings
 from sim_bridge.sensors import Lidar, base_matrix
 from sim_bridge.vehicle import ground_at_spawn, probe_moves
@@ -35,8 +36,7 @@ log = logging.getLogger("sge.sim_bridge.metrics")
 
 def voxel_keys(points: np.ndarray, voxel: float = VOXEL) -> np.ndarray:
     """Unique int64 keys of the voxels holding the points (21 bits per axis, ±500 km at 0.5 m)."""
-    ijk = np.floor(np.asarray(points, float) / voxel).astype(np.int64) + (1 << 20)
-    return np.unique((ijk[:, 0] << 42) | (ijk[:, 1] << 21) | ijk[:, 2])
+    return np.unique(pack(np.floor(np.asarray(points, float) / voxel)))
 
 
 class VoxelSet:
@@ -79,7 +79,7 @@ class VoxelSet:
             weight.append(counts[tuple(filled.T)])
         if self.keys:
             keys = np.fromiter(self.keys, np.int64, len(self.keys))
-            ij.append(np.column_stack([(keys >> 42) & 0x1FFFFF, (keys >> 21) & 0x1FFFFF]) - (1 << 20))
+            ij.append(unpack(keys)[:, :2])
             weight.append(np.ones(len(keys), np.int64))
         columns, inverse = np.unique(np.concatenate(ij), axis=0, return_inverse=True)
         return columns, np.bincount(inverse.ravel(), weights=np.concatenate(weight), minlength=len(columns)).astype(np.int64)

@@ -98,5 +98,5 @@ class IdleBehaviour:
         m = self.mission
         idle_s = self.host.config.completion_idle_s
         m.reason = f"no valid waypoint for {idle_s:g} s, after looking around from {len(m.looked)} place(s)"
-        if lifted := self.host.counters["taboo_lifted"]:
+        if lifted := len(m.taboo.lifted):
             m.reason += f" and lifting {lifted} taboo region{'s' * (lifted > 1)}"
