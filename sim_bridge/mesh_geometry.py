@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 
 from schemas.classes import CLASS_ID, CLASSES
 from sim_bridge.world import World
@@ -54,16 +55,13 @@ def rotation_to_z_up(axis: str) -> np.ndarray:
     return rows
 
 
-def choose_up(vertices: np.ndarray, faces: np.ndarray, claimed: str, claim: str) -> tuple[str, str]:
-    """The up axis ('Z', '-Y', ...) and why: ``claim`` names who said ``claimed``."""
-    cross = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
-    double_area = np.linalg.norm(cross, axis=1)
-    normal = cross / np.maximum(double_area, 1e-300)[:, None]
-    area = double_area / 2
+def choose_up(mesh: trimesh.Trimesh, claimed: str, claim: str) -> tuple[str, str]:
+    """The up axis ('Z', '-Y', ...) of ``mesh`` in its file's axes, and why: ``claim`` names who said ``claimed``."""
+    normal, area = mesh.face_normals, mesh.area_faces
     facing_up = np.array([area[normal[:, i] > COS30].sum() for i in range(3)])
     facing_down = np.array([area[normal[:, i] < -COS30].sum() for i in range(3)])
     flat = facing_up + facing_down
-    extent = np.ptp(vertices[np.unique(faces)], axis=0)
+    extent = mesh.extents
     c, b = AXES.index(claimed[-1]), int(np.argmax(flat))
     if b != c and (flat[b] >= 2 * flat[c] or (flat[b] > flat[c] and extent[b] < extent[c] / 2)):
         axis = ("-" if facing_down[b] > 1.05 * facing_up[b] else "") + AXES[b]

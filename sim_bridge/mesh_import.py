@@ -64,14 +64,14 @@ def load_mesh(path: str | Path, up_axis: str | None = None, scale: float = 1.0) 
     vertices = np.concatenate([p[0] for p in parts])
     offsets = np.cumsum([0] + [len(p[0]) for p in parts])[:-1]
     faces = np.concatenate([p[1] + off for p, off in zip(parts, offsets, strict=True)])
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
     if up_axis is not None:
         axis, reason = parse_axis(up_axis), "argument"
     else:
-        axis, reason = choose_up(vertices, faces, claimed, claim)
+        axis, reason = choose_up(mesh, claimed, claim)
         if reason != claim:
             log.warning("%s: up axis %s, not %s: %s", path.name, axis, claimed, reason)
-    vertices = vertices @ rotation_to_z_up(axis).T * (unit * scale)
-    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+    mesh = trimesh.Trimesh(vertices=vertices @ rotation_to_z_up(axis).T * (unit * scale), faces=faces, process=False)
     part_of_face = np.repeat(np.arange(len(parts)), [len(p[1]) for p in parts])
     world = World(name=path.stem, mesh=mesh, face_class=np.zeros(len(faces), np.uint8))
     world.face_class, decisions = label_faces(

@@ -76,17 +76,17 @@ def test_a_turned_mesh_named_after_one_part_loads_right(tmp_path, caplog, name, 
 
 def test_the_claim_stands_when_the_data_agree():
     mine = built("mine")
-    assert choose_up(mine.mesh.vertices, mine.mesh.faces, "Z", "file") == ("Z", "file")
+    assert choose_up(mine.mesh, "Z", "file") == ("Z", "file")
     # one corridor has more wall than floor, but it is not flat along its width: the claim stands
     corridor = trimesh.creation.box((48.0, 2.5, 2.8))
-    assert choose_up(corridor.vertices, corridor.faces, "Z", "file")[0] == "Z"
+    assert choose_up(corridor, "Z", "file")[0] == "Z"
 
 
 def test_an_upside_down_terrain_is_turned_over():
     terrain = trimesh.creation.box((50.0, 50.0, 1.0))
     terrain = trimesh.Trimesh(terrain.vertices, terrain.faces[terrain.face_normals[:, 2] > -0.5])  # no underside
-    flipped = terrain.vertices * [1, -1, -1]  # half a turn about x
-    axis, reason = choose_up(flipped, terrain.faces, "Z", "file")
+    flipped = trimesh.Trimesh(terrain.vertices * [1, -1, -1], terrain.faces)  # half a turn about x
+    axis, reason = choose_up(flipped, "Z", "file")
     assert axis == "-Z" and "upside down" in reason
     assert rotation_to_z_up("-Z") @ [0, 0, -1] == pytest.approx([0, 0, 1])
 
