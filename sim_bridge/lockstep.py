@@ -6,7 +6,10 @@ the order the subscribers subscribed, except that a sensor subscription whose en
 only has its sample replaced (latest wins). ``Sequence`` keeps that FIFO with each message named by
 its topic path and its publisher's sequence number on it, and hands each service its next run of
 entries to handle; what a service publishes meanwhile joins the FIFO as the hub would append it.
-Same order, same handlers: the same mission as in memory, message for message.
+Same order, same handlers: the same mission as in memory, message for message. A service killed
+mid-step comes back with its saved state only: what it was handed and had not yet answered with a
+publication (a depth image waiting for its labels) is lost with the process, so it is first handed
+the sensor samples among them again, as a late joiner's history gives them (``restarted``).
 
 ``lockstep.order: settle``: ``Baseline``, what each service lagged behind each topic when the clock
 started, against which a step is settled.
@@ -30,6 +33,7 @@ class Sequence:
         self.sensor_paths = frozenset(sensor_paths)
         self._fifo: deque[tuple[str, str, int | None]] = deque()  # service, path, seq (None: latest)
         self._latest: dict[tuple[str, str], int] = {}  # a sensor entry waiting: its newest sample
+        self._unanswered: dict[str, dict[str, int]] = {}  # service -> sensor samples taken since it published
         self.delivered = 0
         self.overwritten = 0
 
@@ -57,6 +61,14 @@ class Sequence:
                     subscribers.setdefault(path, []).append(name)
         return cls(subscribers, (t.path for t in TOPICS if t.stream is Stream.SENSOR))
 
+    def restarted(self, service: str) -> int:
+        """The service came back without its memory: first hand it again the sensor samples it had taken
+        without publishing since, but where one is waiting for it already (latest wins)."""
+        waiting = {path for name, path, _ in self._fifo if name == service}
+        again = {path: seq for path, seq in self._unanswered.pop(service, {}).items() if path not in waiting}
+        self._fifo.extendleft((service, path, seq) for path, seq in reversed(again.items()))
+        return len(again)
+
     @property
     def pending(self) -> bool:
         return bool(self._fifo)
@@ -76,6 +88,11 @@ class Sequence:
                 self._fifo.extendleft((service, path, seq) for path, seq in reversed(items))
                 return
             self.delivered += len(items)
+            unanswered = self._unanswered.setdefault(service, {})
+            if published:
+                unanswered.clear()
+            else:
+                unanswered.update((path, seq) for path, seq in items if path in self.sensor_paths)
             self.published(published)
 
 

@@ -96,8 +96,11 @@ class SimNode(Node):
             self._gone.setdefault(service, self.bus.now())
             self.log.warning("%s vanished at t=%.1f s: the clock waits up to %.0f s for it to be back", service,
                              self.sim.time, self.config.lockstep.restart_wait_s)
-        elif service in self._gone:
-            self.log.info("%s is back after %.1f s: the clock goes on", service, self.bus.now() - self._gone.pop(service))
+            return
+        if service in self._gone:
+            again = self._sequence.restarted(service) if self._sequence else 0
+            self.log.info("%s is back after %.1f s: the clock goes on (sensor samples it had taken, handed again: %d)",
+                          service, self.bus.now() - self._gone.pop(service), again)
         elif service in self._given_up:
             self._given_up.discard(service)
             self.log.info("%s is back: what is sent to it is delivered again", service)

@@ -57,3 +57,27 @@ def test_a_service_that_is_down_stops_the_run_and_takes_the_same_entries_when_ba
     assert not seq.pending
     assert log == [("supervisor", [("plan", 1)]), ("monitor", [("plan", 1)]), ("supervisor", [("plan", 2)]),
                    ("monitor", [("plan", 2)]), ("sim", [("goal", 7)])]
+
+
+def test_a_restarted_service_is_first_handed_again_the_sensor_samples_it_took_without_publishing():
+    seq = Sequence({"depth": ["sampler"], "labels": ["sampler"], "odom": ["sampler"], "plan": ["sampler"],
+                    "candidates": ["planner"]}, sensor_paths=["depth", "labels", "odom"])
+    seq.published([("odom", 1), ("depth", 1), ("plan", 1)])
+    log, dispatch = record({("sampler", ("labels", 1)): [("candidates", 1)]})
+    seq.run(dispatch)  # odom, depth and plan taken; nothing published: all held in the sampler's memory
+    seq.published([("labels", 1)])
+    assert seq.restarted("sampler") == 2  # killed before the labels: its odometry and depth image are lost
+    seq.run(dispatch)
+    assert log[1:] == [("sampler", [("odom", 1), ("depth", 1), ("labels", 1)]), ("planner", [("candidates", 1)])]
+    assert seq.restarted("sampler") == 0  # it published since: nothing it took is held only in memory
+
+
+def test_a_restarted_service_is_not_handed_an_old_sample_where_a_newer_one_waits():
+    seq = Sequence({"depth": ["sampler"]}, sensor_paths=["depth"])
+    seq.published([("depth", 1)])
+    log, dispatch = record({})
+    seq.run(dispatch)
+    seq.published([("depth", 2)])
+    assert seq.restarted("sampler") == 0
+    seq.run(dispatch)
+    assert log == [("sampler", [("depth", 1)]), ("sampler", [("depth", 2)])]
