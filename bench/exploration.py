@@ -19,12 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from app.mission.config import MissionConfig
+from app.mission.report import COVERAGE_MARKS
 from app.preflight import natural
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
 TABLE1_PLANNERS = ("sge", "sge_uniform", "frontier")
 TABLE2 = ((), ("no_taboo",), ("no_relocation",), ("no_ca",), ("no_cb",), ("no_cd",))
 TABLE3 = (("sge", ("trail_interest",)), ("sge", ()), ("frontier", ()))
+MARKS = " / ".join(f"{m} %" for m in COVERAGE_MARKS)
 
 
 def _run(job: dict) -> dict:
@@ -124,8 +126,19 @@ def _volume_at_equal_time(r: dict) -> float:
 
 def _stat(rows: list[dict], key, digits: int = 0) -> str:
     """Mean ± std of a result key (or of a function of a result) over the rows."""
-    v = np.array([key(r) if callable(key) else r[key] for r in rows], float)
+    v = np.array([key(r) if callable(key) else r.get(key, np.nan) for r in rows], float)
     return f"{v.mean():.{digits}f} ± {v.std():.{digits}f}"
+
+
+def _to_coverage(rows: list[dict], what: str) -> str:
+    """Mean sim time or distance to each coverage mark over the runs that reached it ("n/N" where
+    not all did, "—" where none did)."""
+    cells = []
+    for mark in COVERAGE_MARKS:
+        v = [r["to_coverage"][str(mark)][what] for r in rows if (r.get("to_coverage") or {}).get(str(mark))]
+        cell = f"{np.mean(v):.0f}" if v else "—"
+        cells.append(cell if len(v) in (0, len(rows)) else f"{cell} ({len(v)}/{len(rows)})")
+    return " / ".join(cells)
 
 
 def plot_tables(path: Path, results: list[dict]) -> None:
@@ -171,19 +184,23 @@ def tables_markdown(results: list[dict], command: str) -> str:
              "memory: in-memory bus, virtual time; zenoh: every service its own process, lock-stepped.", ""]
     lines += ["### Table I analogue — exploration per world and planner", "",
               f"| world | planner | labels | budget (s) | transport | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | coverage (%) "
-              "| distance (m) | time (s) | stuck | complete |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              f"| distance (m) | m³/m | turning (rad) | goals behind | to {MARKS} (s) | to {MARKS} (m) | time (s) | stuck | complete |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (world, planner, budget, transport, labels), rows in sorted(by_budget.items()):
         if "+" not in planner:
             lines.append(f"| {world} | {planner} | {labels} | {budget:.0f} | {transport} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
-                         f"{_stat(rows, _volume_at_equal_time)} | {_stat(rows, 'coverage', 1)} | {_stat(rows, 'distance')} | {_stat(rows, 'time')} | "
+                         f"{_stat(rows, _volume_at_equal_time)} | {_stat(rows, 'coverage', 1)} | {_stat(rows, 'distance')} | "
+                         f"{_stat(rows, 'volume_per_distance', 1)} | {_stat(rows, 'turning')} | {_stat(rows, 'goals_behind')} | "
+                         f"{_to_coverage(rows, 'time')} | "
+                         f"{_to_coverage(rows, 'distance')} | {_stat(rows, 'time')} | "
                          f"{_stat(rows, 'stuck_events')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table II analogue — ablations on campus", "",
-              f"| variant | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | distance (m) | time (s) | complete |",
-              "|---|---|---|---|---|---|---|"]
+              f"| variant | n | volume (m³) | at {EQUAL_TIME_S} s (m³) | distance (m) | m³/m | to {MARKS} (s) | time (s) | complete |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for (world, planner, labels), rows in sorted(groups.items()):
         if world == "campus" and planner.split("+")[0] == "sge" and "trail_interest" not in planner and labels == "oracle":
             lines.append(f"| {planner} | {len(rows)} | {_stat(rows, 'explored_volume')} | {_stat(rows, _volume_at_equal_time)} | "
-                         f"{_stat(rows, 'distance')} | "
+                         f"{_stat(rows, 'distance')} | {_stat(rows, 'volume_per_distance', 1)} | {_to_coverage(rows, 'time')} | "
                          f"{_stat(rows, 'time')} | {sum(r['complete'] for r in rows)}/{len(rows)} |")
     lines += ["", "### Table III analogue — forest_trail, 1200 s budget", "",
               "| planner | labels | n | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|---|---|"]

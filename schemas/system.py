@@ -70,7 +70,11 @@ class SimMetrics(Message):
     explorable_volume: float = 0.0
     coverage: float = 0.0  # per cent of explorable
     distance: float = 0.0  # m, summed over steps >= 0.2 m
+    turning: float = 0.0  # rad, the heading's changes summed over every step
     time: float = 0.0  # s since the first 0.2 m of motion
     stuck_events: int = 0
     collisions: int = 0
+    goals: int = 0  # new goals the navigation stack was given
+    goals_behind: int = 0  # exploration goals more than 90° off the robot's heading when given (doubling back)
+    goals_preempted: int = 0  # goals replaced by another before they were reached or failed
     class_share: dict[Name, float] = Field(default_factory=dict, max_length=MAX_ENTRIES)  # share of path per class

@@ -1,7 +1,8 @@
 """Benchmark metrics as the CMU exploration environment defines them, and the world's explorable volume.
 
 Explored volume: 0.5 m voxels that ever held a LiDAR return (world frame) × 0.125 m³. Distance: summed
-over steps of at least 0.2 m. Time: from the first 0.2 m of motion. Explorable volume (ground truth):
+over steps of at least 0.2 m. Time: from the first 0.2 m of motion. Turning: the heading's changes
+summed over every step, turns in place included (a path that doubles back turns a lot). Explorable volume (ground truth):
 the voxels a scan hits from every vehicle-reachable place of a 0.5 m grid (by default; noise-free rays,
 counting each voxel its return could fall into within ±3 σ of noise), so that it bounds every run.
 """
@@ -111,6 +112,8 @@ class MetricsTracker:
         self.class_distance = np.zeros(len(CLASSES))
         self.first_motion: float | None = None
         self.last_point: np.ndarray | None = None
+        self.turning = 0.0  # rad
+        self.last_yaw: float | None = None
         self.trajectory: list[tuple] = []
 
     def add_returns(self, points_world: np.ndarray) -> None:
@@ -119,6 +122,9 @@ class MetricsTracker:
     def on_pose(self, t: float, xyz, yaw: float, v: float, cls: int) -> None:
         p = np.asarray(xyz, float)
         self.trajectory.append((t, *p.tolist(), yaw, v, CLASSES[cls]))
+        if self.last_yaw is not None:
+            self.turning += abs(float(np.angle(np.exp(1j * (yaw - self.last_yaw)))))
+        self.last_yaw = yaw
         if self.last_point is None:
             self.last_point = p
             return
@@ -134,7 +140,8 @@ class MetricsTracker:
     def explored_volume(self) -> float:
         return len(self.voxels) * VOXEL**3
 
-    def snapshot(self, now: float, stuck_events: int, collisions: int) -> SimMetrics:
+    def snapshot(self, now: float, stuck_events: int, collisions: int, **goals: int) -> SimMetrics:
+        """``goals``: the navigation stack's counts (SimMetrics.goals, goals_behind, goals_preempted)."""
         share = self.class_distance / self.distance if self.distance > 0 else self.class_distance
         coverage = 100.0 * self.explored_volume / self.explorable_volume if self.explorable_volume > 0 else 0.0
         return SimMetrics(
@@ -144,9 +151,11 @@ class MetricsTracker:
             explorable_volume=self.explorable_volume,
             coverage=coverage,
             distance=self.distance,
+            turning=self.turning,
             time=0.0 if self.first_motion is None else now - self.first_motion,
             stuck_events=stuck_events,
             collisions=collisions,
+            **goals,
             class_share={CLASSES[i]: float(s) for i, s in enumerate(share) if s > 0},
         )
 

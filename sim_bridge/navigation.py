@@ -42,6 +42,7 @@ class Navigator:
         self.goal: ActiveGoal | None = None
         self._statuses: list[NavStatus] = []  # reported since the last take()
         self.results: dict[str, int] = {}
+        self.goals = self.goals_behind = 0  # new goals, and those more than 90° off the heading when given
 
     def take(self) -> list[NavStatus]:
         out, self._statuses = self._statuses, []
@@ -76,6 +77,9 @@ class Navigator:
             return
         if self.goal is not None:
             self._finish(now, "failed", "preempted")
+        self.goals += 1
+        bearing = np.arctan2(msg.position.y - state.y, msg.position.x - state.x)
+        self.goals_behind += msg.kind == "explore" and abs(_wrap(bearing - state.yaw)) > np.pi / 2
         d = float(np.hypot(msg.position.x - state.x, msg.position.y - state.y))
         self.goal = ActiveGoal(msg, now, d, np.inf, now)
         self._report(now, msg, "active")

@@ -220,7 +220,9 @@ class Simulator:
                           depth_min=s.depth_min, depth_max=s.depth_max, mount=cam.mount)
 
     def snapshot(self):
-        return self.metrics.snapshot(self.time, self.vehicle.stuck_events, self.vehicle.collisions)
+        nav = self.nav
+        return self.metrics.snapshot(self.time, self.vehicle.stuck_events, self.vehicle.collisions, goals=nav.goals,
+                                     goals_behind=nav.goals_behind, goals_preempted=nav.results.get("failed: preempted", 0))
 
     def write_results(self, folder: str | Path | None = None) -> Path:
         path = Path(folder or self.config.results_dir)

@@ -35,8 +35,13 @@ def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = 
         "explorable_volume": m.explorable_volume,
         "coverage": m.coverage,
         "distance": m.distance,
+        "volume_per_distance": m.explored_volume / m.distance if m.distance > 0 else 0.0,
+        "turning": m.turning,
         "time": m.time,
         "stuck_events": m.stuck_events,
+        "goals": m.goals,
+        "goals_behind": m.goals_behind,
+        "goals_preempted": m.goals_preempted,
         "collisions": m.collisions,
         "class_share": m.class_share,
         "complete": record.progress.complete,
@@ -48,11 +53,26 @@ def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = 
         "taboo_regions_total": len(record.taboo_seen),
         "plans": record.plans,
         "volume_at": volume_at(record, [c for c in CHECKPOINTS_S if c <= mission.budget_s]),
+        "to_coverage": to_coverage(record, COVERAGE_MARKS),
         **(extra or {}),
     }
 
 
 CHECKPOINTS_S = (300, 600, 900, 1200, 1500, 1800)  # for comparisons at equal time
+COVERAGE_MARKS = (50, 90, 95)  # per cent of the explorable volume (end volumes saturate and hide differences)
+
+
+def to_coverage(record: MissionRecord, marks) -> dict[str, dict[str, float] | None]:
+    """Sim time and distance when the explored volume first reached each per cent of the explorable
+    volume; None for a mark not reached (or with no explorable volume to measure against)."""
+    explorable = record.metrics.explorable_volume
+    series = np.array(record.metrics_series).reshape(-1, 3)
+    out: dict[str, dict[str, float] | None] = {}
+    for mark in marks:
+        reached = np.flatnonzero(series[:, 1] >= mark / 100 * explorable) if explorable > 0 else []
+        out[str(mark)] = None if not len(reached) else {"time": float(series[reached[0], 0]),
+                                                        "distance": float(series[reached[0], 2])}
+    return out
 
 
 def volume_at(record: MissionRecord, times) -> dict[str, float]:

@@ -30,6 +30,10 @@ class PlannerParams(SolverSettings):
     # back to (0, 0, 0) or to the first robot position seen, times return_weight.
     return_to: ReturnTo = "none"
     return_weight: float = Field(1.0, ge=0)
+    # m per rad: the first leg costs this much more per radian it turns away from the robot's heading,
+    # so that a goal behind the robot is taken only when it saves that much distance (0: the paper's
+    # Euclidean cost).
+    heading_weight: float = Field(0.0, ge=0)
     cost_scale: float = Field(1000.0, gt=0)  # metres -> integer solver cost (1000: millimetres)
 
 
@@ -54,6 +58,7 @@ class Planner:
         self.explored = ExploredVoxels()
         self.taboo = TabooRegions()
         self.robot: np.ndarray | None = None
+        self.yaw: float | None = None  # the robot's heading, rad (None: not known)
         self.home: np.ndarray | None = None  # the first robot position: the mission start
         self.order: list[int] = []  # ids of the last plan, in visiting order (the warm start)
         self.now = 0.0  # latest message time seen
@@ -68,8 +73,9 @@ class Planner:
     def tick(self, stamp: float) -> None:
         self.now = max(self.now, float(stamp))
 
-    def set_robot(self, position: np.ndarray) -> None:
+    def set_robot(self, position: np.ndarray, yaw: float | None = None) -> None:
         self.robot = np.asarray(position, dtype=float).copy()
+        self.yaw = yaw
         if self.home is None:
             self.home = self.robot.copy()
         self.goals.matrix.set_robot(self.robot)
@@ -105,6 +111,7 @@ class Planner:
         """Metres and the solver's integers; column 0 holds the cost of ending at each node."""
         metres = self.goals.matrix.sub([w.slot for w in waypoints])
         metres[:, 0] = self._return_costs(waypoints)
+        metres[0, 1:] += self._turn_costs(waypoints)
         return metres, np.rint(metres * self.params.cost_scale).astype(np.int64)
 
     def insertion_route(self) -> GoalRoute:
@@ -155,6 +162,14 @@ class Planner:
         costs = self.params.return_weight * np.linalg.norm(points - home, axis=1)
         costs[0] = 0.0  # an empty route ends where it starts
         return costs
+
+    def _turn_costs(self, waypoints: list[Waypoint]) -> np.ndarray:
+        """What each first leg adds for turning away from the robot's heading (heading_weight)."""
+        if self.params.heading_weight == 0 or self.yaw is None or not waypoints:
+            return np.zeros(len(waypoints))
+        offset = np.array([w.point[:2] for w in waypoints]) - self.robot[:2]
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(offset[:, 1], offset[:, 0]) - self.yaw))))
+        return self.params.heading_weight * turn
 
     def _head(self) -> int | None:
         return self.order[0] if self.order else None

@@ -74,7 +74,7 @@ class PlannerNode(Node):
 
     def on_odom(self, msg: Odometry) -> None:
         self.planner.tick(msg.stamp)
-        self.planner.set_robot(msg.pose.position.array())
+        self.planner.set_robot(msg.pose.position.array(), msg.pose.yaw)
         if not len(self.planner.goals):
             return
         if self.solved_at is None or np.linalg.norm(self.planner.robot - self.solved_at) >= self.config.resolve_distance:

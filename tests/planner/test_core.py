@@ -45,3 +45,14 @@ def test_non_finite_points_are_rejected():
     planner = planner_with([[1.0, 0, 0]])
     result, rejected = planner.add_waypoints(np.array([[np.nan, 0, 0], [3.0, 0, 0]]), np.array([1.0, np.inf]), 2.0)
     assert rejected["not_finite"] == 2 and result.added == []
+
+
+def test_the_heading_weight_makes_a_goal_behind_the_robot_cost_its_turn():
+    ahead, behind = [3.0, 0.0, 0.0], [-2.0, 0.0, 0.0]  # behind first is 1 m shorter: 2 + 5 against 3 + 5
+    for weight, first in ((0.0, behind), (1.0, ahead)):  # 1 m/rad: turning back costs pi m more
+        planner = Planner(PlannerParams(solution_limit=20, merge_radius=0, heading_weight=weight))
+        planner.set_robot(np.zeros(3), yaw=0.0)
+        planner.add_waypoints(np.array([ahead, behind]), np.ones(2), stamp=0.0)
+        assert planner.solve().points[0].tolist() == first
+    planner.set_robot(np.zeros(3), yaw=np.pi)  # facing the other way, the near goal is ahead again
+    assert planner.solve().points[0].tolist() == behind

@@ -23,6 +23,16 @@ def test_explored_volume_matches_a_hand_count_on_a_tiny_scene():
     assert metrics.explored_volume == 8 * 0.125
 
 
+def test_turning_sums_the_headings_changes_across_the_wrap_and_in_place():
+    metrics = MetricsTracker("none")
+    for k, yaw in enumerate([3.0, -3.0, -3.0, 3.0]):  # twice 0.28 rad across +-pi, not 6 rad
+        metrics.on_pose(0.1 * k, (0.0, 0.0, 0.0), yaw, 0.0, CLASS_ID["ground"])
+    assert np.isclose(metrics.snapshot(1.0, 0, 0).turning, 2 * (2 * np.pi - 6.0))
+    for k in range(1, 5):  # a quarter turn in place
+        metrics.on_pose(1.0 + 0.1 * k, (0.0, 0.0, 0.0), 3.0 + k * np.pi / 8, 0.0, CLASS_ID["ground"])
+    assert np.isclose(metrics.snapshot(2.0, 0, 0).turning, 2 * (2 * np.pi - 6.0) + np.pi / 2)
+
+
 def test_distance_ignores_jitter_below_two_decimetres():
     metrics = MetricsTracker("none")
     rng = np.random.default_rng(1)

@@ -40,6 +40,17 @@ def test_tables_name_every_group_with_mean_std_and_n(tmp_path: Path):
     assert (tmp_path / "tables.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_table_one_gives_volume_per_metre_turning_and_the_time_and_distance_to_each_coverage_mark():
+    reached = {"50": {"time": 100.0, "distance": 80.0}, "90": {"time": 400.0, "distance": 300.0}, "95": None}
+    rows = [{**row("mine", "sge", 0, 1000.0, 500.0), "volume_per_distance": 6.0, "turning": 40.0, "goals_behind": 3,
+             "to_coverage": reached},
+            {**row("mine", "sge", 1, 1200.0, 700.0), "volume_per_distance": 8.0, "turning": 60.0, "goals_behind": 5,
+             "to_coverage": {**reached, "50": {"time": 200.0, "distance": 120.0}, "90": None}}]
+    md = tables_markdown(rows, "")
+    assert "| 7.0 ± 1.0 | 50 ± 10 | 4 ± 1 | 150 / 400 (1/2) / — | 100 / 300 (1/2) / — |" in md
+    assert "| nan ± nan | nan ± nan | nan ± nan | — / — / — |" in tables_markdown([row("mine", "sge", 0, 1.0, 1.0)], "")  # older rows
+
+
 def test_a_job_and_the_result_of_its_mission_share_one_key(tmp_path: Path):
     jobs = jobs_for(["I", "II"], ["campus"], 1, 1500.0, tmp_path)
     for job in jobs:

@@ -6,7 +6,7 @@ import numpy as np
 
 from app.mission.config import MissionConfig
 from app.mission.monitor import MissionRecord
-from app.mission.report import explored_raster, map_title, plot_map, simulator_explored
+from app.mission.report import explored_raster, map_title, plot_map, simulator_explored, to_coverage
 from schemas import SimMetrics
 from sim_bridge.metrics import EXPLORED_FILE
 
@@ -35,3 +35,11 @@ def test_a_missing_or_corrupt_explored_file_leaves_the_map_without_it(tmp_path, 
     record = MissionRecord(trajectory=[(0.0, 0.0, 0.0, 0.0), (1.0, 1.0, 0.0, 0.0)])
     plot_map(tmp_path / "map.png", record, MissionConfig(world="box"), explored=None)
     assert (tmp_path / "map.png").stat().st_size > 0
+
+
+def test_time_and_distance_to_coverage_are_where_the_volume_first_reaches_each_mark():
+    record = MissionRecord(metrics=SimMetrics(explorable_volume=100.0),
+                           metrics_series=[(10.0, 20.0, 5.0), (20.0, 55.0, 12.0), (30.0, 91.0, 30.0), (40.0, 94.0, 41.0)])
+    marks = to_coverage(record, (50, 90, 95))
+    assert marks == {"50": {"time": 20.0, "distance": 12.0}, "90": {"time": 30.0, "distance": 30.0}, "95": None}
+    assert to_coverage(MissionRecord(), (50,)) == {"50": None}  # no explorable volume, no series
