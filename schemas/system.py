@@ -76,5 +76,4 @@ class SimMetrics(Message):
     collisions: int = 0
     goals: int = 0  # new goals the navigation stack was given
     goals_behind: int = 0  # exploration goals more than 90° off the robot's heading when given (doubling back)
-    goals_preempted: int = 0  # goals replaced by another before they were reached or failed
     class_share: dict[Name, float] = Field(default_factory=dict, max_length=MAX_ENTRIES)  # share of path per class

@@ -141,7 +141,7 @@ class MetricsTracker:
         return len(self.voxels) * VOXEL**3
 
     def snapshot(self, now: float, stuck_events: int, collisions: int, **goals: int) -> SimMetrics:
-        """``goals``: the navigation stack's counts (SimMetrics.goals, goals_behind, goals_preempted)."""
+        """``goals``: the navigation stack's counts (SimMetrics.goals, goals_behind)."""
         share = self.class_distance / self.distance if self.distance > 0 else self.class_distance
         coverage = 100.0 * self.explored_volume / self.explorable_volume if self.explorable_volume > 0 else 0.0
         return SimMetrics(

@@ -222,7 +222,7 @@ class Simulator:
     def snapshot(self):
         nav = self.nav
         return self.metrics.snapshot(self.time, self.vehicle.stuck_events, self.vehicle.collisions, goals=nav.goals,
-                                     goals_behind=nav.goals_behind, goals_preempted=nav.results.get("failed: preempted", 0))
+                                     goals_behind=nav.goals_behind)
 
     def write_results(self, folder: str | Path | None = None) -> Path:
         path = Path(folder or self.config.results_dir)

@@ -41,7 +41,6 @@ def summary(mission: MissionConfig, record: MissionRecord, extra: dict | None = 
         "stuck_events": m.stuck_events,
         "goals": m.goals,
         "goals_behind": m.goals_behind,
-        "goals_preempted": m.goals_preempted,
         "collisions": m.collisions,
         "class_share": m.class_share,
         "complete": record.progress.complete,

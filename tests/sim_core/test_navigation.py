@@ -71,15 +71,15 @@ def test_the_same_goal_again_drives_on_and_another_preempts_it(tmp_path, box):
     assert [(m.goal_id, m.state, m.reason) for _, m in out] == [(3, "failed", "preempted"), (4, "active", "")]
 
 
-def test_the_metrics_count_goals_those_behind_the_robot_and_those_preempted(tmp_path, box):
+def test_the_metrics_count_goals_and_those_behind_the_robot(tmp_path, box):
     sim = Simulator(sim_config(tmp_path), box)
     st = sim.vehicle.state
     st.yaw = 0.0
     sim.on_goal(NavGoal(goal_id=1, position=Vector3(x=st.x + 3.0, y=st.y + 1.0)))  # ahead
-    sim.on_goal(NavGoal(goal_id=2, position=Vector3(x=st.x - 3.0, y=st.y + 1.0)))  # behind, preempting the first
+    sim.on_goal(NavGoal(goal_id=2, position=Vector3(x=st.x - 3.0, y=st.y + 1.0)))  # behind
     sim.on_goal(NavGoal(goal_id=3, position=Vector3(x=st.x - 3.0, y=st.y), kind="look", yaw=np.pi))  # a turn
     m = sim.snapshot()
-    assert (m.goals, m.goals_behind, m.goals_preempted) == (3, 1, 2)
+    assert (m.goals, m.goals_behind) == (3, 1)
 
 
 def test_geometric_planner_drives_into_mud_and_gets_stuck(tmp_path):
