@@ -71,7 +71,7 @@ def load_mesh(path: str | Path, up_axis: str | None = None, scale: float = 1.0) 
         axis, reason = choose_up(mesh, claimed, claim)
         if reason != claim:
             log.warning("%s: up axis %s, not %s: %s", path.name, axis, claimed, reason)
-    mesh = trimesh.Trimesh(vertices=vertices @ rotation_to_z_up(axis).T * (unit * scale), faces=faces, process=False)
+    mesh.vertices = vertices @ rotation_to_z_up(axis).T * (unit * scale)  # drops the file-axis normals cached above
     part_of_face = np.repeat(np.arange(len(parts)), [len(p[1]) for p in parts])
     world = World(name=path.stem, mesh=mesh, face_class=np.zeros(len(faces), np.uint8))
     world.face_class, decisions = label_faces(

@@ -2,9 +2,10 @@
 
 Explored volume: 0.5 m voxels that ever held a LiDAR return (world frame) × 0.125 m³. Distance: summed
 over steps of at least 0.2 m. Time: from the first 0.2 m of motion. Turning: the heading's changes
-summed over every step, turns in place included (a path that doubles back turns a lot). Explorable volume (ground truth):
-the voxels a scan hits from every vehicle-reachable place of a 0.5 m grid (by default; noise-free rays,
-counting each voxel its return could fall into within ±3 σ of noise), so that it bounds every run.
+summed over every step, turns in place included (a path that doubles back turns a lot). Explorable
+volume (ground truth): the voxels a scan hits from every vehicle-reachable place of a 0.5 m grid (by
+default; noise-free rays, counting each voxel its return could fall into within ±3 σ of noise), so
+that it bounds every run.
 """
 
 from __future__ import annotations
@@ -113,7 +114,6 @@ class MetricsTracker:
         self.first_motion: float | None = None
         self.last_point: np.ndarray | None = None
         self.turning = 0.0  # rad
-        self.last_yaw: float | None = None
         self.trajectory: list[tuple] = []
 
     def add_returns(self, points_world: np.ndarray) -> None:
@@ -121,10 +121,9 @@ class MetricsTracker:
 
     def on_pose(self, t: float, xyz, yaw: float, v: float, cls: int) -> None:
         p = np.asarray(xyz, float)
+        if self.trajectory:  # the previous row's yaw
+            self.turning += abs(float(np.angle(np.exp(1j * (yaw - self.trajectory[-1][4])))))
         self.trajectory.append((t, *p.tolist(), yaw, v, CLASSES[cls]))
-        if self.last_yaw is not None:
-            self.turning += abs(float(np.angle(np.exp(1j * (yaw - self.last_yaw)))))
-        self.last_yaw = yaw
         if self.last_point is None:
             self.last_point = p
             return
