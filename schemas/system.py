@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from itertools import accumulate
 from typing import Any, ClassVar
 
 from pydantic import BaseModel, Field
@@ -49,11 +50,27 @@ class SyncReply(Message):
 class Sequenced(Message):
     """A sequencing simulator's request to a service: handle these messages, in this order, each
     named by its topic path and its publisher's sequence number on it (waiting up to ``wait_s`` for
-    one still on its way). The answer names, the same way, what the service published meanwhile."""
+    one still on its way). The answer names, the same way, what the service published meanwhile.
+    ``groups``: the items in consecutive groups of these sizes (empty: one group); the answer has a
+    group per group of the request, what was published after handling it."""
 
     SCHEMA: ClassVar[str] = "sge.Sequenced"
     items: list[tuple[Name, int]] = Field(default_factory=list, max_length=MAX_SEQUENCED_ITEMS)
+    groups: list[int] = Field(default_factory=list, max_length=MAX_SEQUENCED_ITEMS)
     wait_s: float = Field(1.0, ge=0, le=MAX_WAIT_S)
+
+    @classmethod
+    def grouped(cls, groups: list[list[tuple[str, int]]], **fields) -> Sequenced:
+        return cls(items=[item for group in groups for item in group], groups=[len(g) for g in groups], **fields)
+
+    def split(self) -> list[list[tuple[str, int]]] | None:
+        """The items in their groups; None when the sizes do not split them (a malformed message)."""
+        if not self.groups:
+            return [list(self.items)]
+        if min(self.groups) < 0 or sum(self.groups) != len(self.items):
+            return None
+        ends = list(accumulate(self.groups))
+        return [list(self.items[end - size:end]) for size, end in zip(self.groups, ends, strict=True)]
 
 
 class SimClock(Message):

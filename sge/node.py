@@ -24,7 +24,7 @@ class StageTimes:
     """Wall-clock cost of named stages (measurement only, never an input to a decision)."""
 
     def __init__(self, window: int = 500):
-        self._window = window
+        self.window = window
         self._samples: dict[str, deque[float]] = {}
         self._counts: dict[str, int] = {}
 
@@ -37,7 +37,7 @@ class StageTimes:
             self.record(name, (time.perf_counter() - start) * 1e3)
 
     def record(self, name: str, ms: float) -> None:
-        self._samples.setdefault(name, deque(maxlen=self._window)).append(ms)
+        self._samples.setdefault(name, deque(maxlen=self.window)).append(ms)
         self._counts[name] = self._counts.get(name, 0) + 1
 
     def summary(self) -> dict[str, StageTiming]:
@@ -87,8 +87,18 @@ class Node:
     def _deliver(self, request: Sequenced) -> Sequenced:
         """A sequencing simulator's request: handle what it names, answer with what that published."""
         self.bus.published_since()  # what timers sent in between is not part of the sequence
-        self.bus.handle_held(request.items, request.wait_s)
-        return Sequenced(header=Header(stamp=self._clock), items=self.bus.published_since())
+        groups = request.split()
+        if groups is None:
+            self.count("dropped.bad_groups", "delivery groups %s do not split its %d items: handled as one",
+                       request.groups[:8], len(request.items))
+            groups = [request.items]
+        with self.timings.stage("deliver"):
+            published = [self._handle_group(items, request.wait_s) for items in groups]
+        return Sequenced.grouped(published, header=Header(stamp=self._clock))
+
+    def _handle_group(self, items: list[tuple[str, int]], wait_s: float) -> list[tuple[str, int]]:
+        self.bus.handle_held(items, wait_s)
+        return self.bus.published_since()
 
     def _on_config(self, msg) -> None:
         try:

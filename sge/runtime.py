@@ -135,6 +135,9 @@ def main(
         node.publish_diagnostics()
         node.close()
         log.info("%s stopped after %.1f s, counters %s", service, time.monotonic() - started, dict(bus.counters))
+        if timings := node.timings.summary():
+            log.info("%s stage timings (ms, p50/p95 of the last %d): %s", service, node.timings.window,
+                     ", ".join(f"{name} {t.p50_ms:.1f}/{t.p95_ms:.1f}" for name, t in sorted(timings.items())))
     finally:
         bus.close()
     return 0

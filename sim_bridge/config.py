@@ -95,6 +95,9 @@ class LockstepSettings(_Section):
     # handle messages as they come, and each step waits until all has been taken in (fewer queries a
     # step, but the order across publishers varies, and with it the mission).
     order: Literal["exact", "settle"] = "exact"
+    # exact: sensor topic path -> the services that publish it (the mission's access table); a service's
+    # sample on one goes in a dispatch ahead of its place only past entries of other services
+    publishers: dict[str, list[str]] = Field(default_factory=dict)
     # wall clock for a sync query (every settle round; the exact order's start); a service that does
     # not answer is counted and skipped
     reply_timeout_s: float = Field(2.0, gt=0)

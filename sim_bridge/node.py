@@ -8,7 +8,7 @@ from sge.bus import Bus
 from sge.node import Node
 from sim_bridge.config import SimConfig
 from sim_bridge.lockstep import Baseline, Item, Sequence
-from sim_bridge.sim import Simulator
+from sim_bridge.sim import STEP_SENSORS, Simulator
 from sim_bridge.world import World
 
 
@@ -131,7 +131,15 @@ class SimNode(Node):
             return None
         takes = {self.name: self._sync_reply().taken, **{name: replies[name].taken for name in lockstep.services}}
         self.bus.published_since()  # what went out before the clock started is not part of the sequence
-        return Sequence.taking(takes)
+        return Sequence.taking(takes, self._publishers())
+
+    def _publishers(self) -> dict[str, list[str]]:
+        """Who publishes each sensor path from a handler: the configured table, but for the samples of
+        this simulator's step, which no handler of its publishes."""
+        table = {path: list(names) for path, names in self.config.lockstep.publishers.items()}
+        for topic in STEP_SENSORS:
+            table[topic.path] = [name for name in table.get(topic.path, []) if name != self.name]
+        return table
 
     def _deliver_all(self) -> None:
         """Hand what this step published to its subscribers, and what that published to theirs, in
@@ -139,19 +147,26 @@ class SimNode(Node):
         self._sequence.published(self.bus.published_since())
         self._sequence.run(self._dispatch)
 
-    def _dispatch(self, service: str, items: list[Item]) -> list[Item]:
+    def _dispatch(self, service: str, groups: list[list[Item]]) -> list[list[Item]] | None:
         lockstep = self.config.lockstep
         self.counters["lockstep.dispatches"] += 1
         wait_s = lockstep.call_timeout_s / 4  # for a message still on its way to the service
         if service == self.name:
-            self.bus.handle_held(items, wait_s)
-            return self.bus.published_since()
-        reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=wait_s), service, lockstep.call_timeout_s)
+            return [self._handle_group(items, wait_s) for items in groups]
+        with self.timings.stage(f"deliver.{service}"):
+            request = Sequenced.grouped(groups, wait_s=wait_s)
+            reply = self.bus.call(DELIVER, request, service, lockstep.call_timeout_s)
         if reply is not None:
-            return reply.items
+            published = reply.split()
+            if published is not None and len(published) == len(groups):
+                return published
+            # no group per group: where its output goes in the queue is not known
+            self.count(f"lockstep.ungrouped.{service}", "%s did not answer a group per group of %d: its output "
+                       "joins the first", service, len(groups))
+            return [list(reply.items)] + [[] for _ in groups[1:]]
         if service in self._given_up:
             self.count(f"lockstep.lost.{service}", "%s is still not back: its messages are lost", service)
-            return []
+            return [[] for _ in groups]
         self.count(f"lockstep.no_answer.{service}", "%s did not answer (it is down, or took over %.1f s): the step "
                    "waits up to %.0f s for it to be back", service, lockstep.call_timeout_s, lockstep.restart_wait_s)
         self._gone.setdefault(service, self.bus.now())
@@ -225,3 +240,6 @@ class SimNode(Node):
             self.log.info("lock-stepped %d steps (%s order): %.1f queries a step, waited p50 %.1f ms p95 %.1f ms "
                           "(step p50 %.1f ms)", t.count, self.config.lockstep.order, asked / max(t.count, 1),
                           t.p50_ms, t.p95_ms, step.p50_ms)
+        if self._sequence and self._sequence.undeclared:
+            self.log.warning("%d sensor samples came from services not in lockstep.publishers: the exact order may "
+                             "have been broken before each was seen", self._sequence.undeclared)

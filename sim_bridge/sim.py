@@ -46,6 +46,9 @@ from sim_bridge.vehicle import Vehicle
 from sim_bridge.world import World
 
 Outgoing = list[tuple[Topic, Message]]
+# What ``step`` publishes on a sensor stream: the simulator's own samples, which no handler of a message
+# publishes (a lock-stepped step may hand them to a service ahead of their place, sim_bridge.lockstep)
+STEP_SENSORS = (POSE_GT, WHEEL_ODOM, LIDAR, CAMERA_INFO, RGB, DEPTH, LABELS_GT, CLOCK)
 EPS = 1e-9
 log = logging.getLogger("sge.sim_bridge")
 

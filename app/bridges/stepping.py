@@ -74,13 +74,15 @@ class Stepper:
         self.sequence.published(self.bus.published_since())
         self.sequence.run(self._dispatch)
 
-    def _dispatch(self, service: str, items: list[Item]) -> list[Item]:
+    def _dispatch(self, service: str, groups: list[list[Item]]) -> list[list[Item]]:
+        """Nothing is handed ahead here (``Sequence.publishers`` None): one group."""
+        (items,) = groups
         self.dispatches += 1
         reply = self.bus.call(DELIVER, Sequenced(items=items, wait_s=CALL_TIMEOUT_S / 4), service, CALL_TIMEOUT_S)
         if reply is None:
             self.lost[service] += len(items)
             print(f"sge replay: {service} did not answer within {CALL_TIMEOUT_S:.0f} s (is it down?): "
                   f"{self.lost[service]} messages lost so far", file=sys.stderr)
-            return []
+            return [[]]
         self.produced.update(path for path, _ in reply.items)
-        return reply.items
+        return [reply.items]

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from app.access import PUBLISHERS
 from app.mission.config import MissionConfig
 from app.services import SERVICES, ServiceSpec, mission_services
+from schemas.keys import Stream
 from sge.settings import deep_merge
 
 # What each planner changes on top of the services' defaults (which services run: app.services).
@@ -74,6 +76,8 @@ def lockstep_values(mission: MissionConfig) -> dict[str, dict]:
     out = {clock: {"lockstep": {"services": [name for name in names if name != clock], "order": mission.lockstep}}}
     if mission.lockstep == "exact":
         out = deep_merge(out, {name: {"sequenced": True} for name in names})
+        publishers = {t.path: [n for n in who if n in names] for t, who in PUBLISHERS.items() if t.stream is Stream.SENSOR}
+        out[clock]["lockstep"]["publishers"] = publishers
     return out
 
 

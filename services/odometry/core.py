@@ -60,7 +60,8 @@ def register(scan: PointCloud, stamps: np.ndarray, poses: list[Pose]) -> PointCl
         stamps, poses = np.array([stamps[0], stamps[0] + 1.0]), poses * 2
     matrices = np.array([p.matrix() for p in poses])
     at = np.clip(np.append(times, end), stamps[0], stamps[-1])
-    rotations = Slerp(stamps, Rotation.from_matrix(matrices[:, :3, :3]))(at)
+    moments, which = np.unique(at, return_inverse=True)  # a sweep's points share their column's time
+    rotations = Slerp(stamps, Rotation.from_matrix(matrices[:, :3, :3]))(moments)[which]
     positions = np.column_stack([np.interp(at, stamps, matrices[:, k, 3]) for k in range(3)])
     in_base = scan.xyz.astype(np.float64) @ base_T_sensor[:3, :3].T + base_T_sensor[:3, 3]
     world_T_base = np.eye(4)

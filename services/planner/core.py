@@ -26,6 +26,9 @@ class PlannerParams(SolverSettings):
     max_nodes: int = Field(100, ge=1, le=MAX_WAYPOINTS)  # the paper's real-time bound on the goal list; a Plan holds it
     drop_policy: DropPolicy = "oldest"  # what goes when the list is full (see goal_list.py)
     merge_radius: float = Field(1.0, ge=0)  # m; a new waypoint this close to a kept one is not added
+    # Past half full the merge radius grows linearly to this many times merge_radius at the bound: a
+    # filling list takes in waypoints farther apart, rather than dropping old ones when full (1: fixed)
+    merge_growth: float = Field(3.0, ge=1)
     # The cost of ending the route: "none" = zero (paper default, open path), else the distance
     # back to (0, 0, 0) or to the first robot position seen, times return_weight.
     return_to: ReturnTo = "none"
@@ -54,7 +57,7 @@ class GoalRoute:
 class Planner:
     def __init__(self, params: PlannerParams):
         self.params = params
-        self.goals = GoalList(params.max_nodes, params.merge_radius, params.drop_policy)
+        self.goals = GoalList(params.max_nodes, params.merge_radius, params.drop_policy, params.merge_growth)
         self.explored = ExploredVoxels()
         self.taboo = TabooRegions()
         self.robot: np.ndarray | None = None
@@ -67,6 +70,7 @@ class Planner:
         """New parameters at run time; returns the ids dropped when the bound was lowered."""
         self.params = params
         self.goals.merge_radius, self.goals.drop_policy = params.merge_radius, params.drop_policy
+        self.goals.merge_growth = params.merge_growth
         self.goals.max_nodes = params.max_nodes
         return self.goals.enforce_bound(self._head())
 

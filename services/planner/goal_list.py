@@ -43,9 +43,11 @@ class AddResult:
 
 
 class GoalList:
-    def __init__(self, max_nodes: int, merge_radius: float = 0.0, drop_policy: DropPolicy = "oldest"):
+    def __init__(self, max_nodes: int, merge_radius: float = 0.0, drop_policy: DropPolicy = "oldest",
+                 merge_growth: float = 1.0):
         self.max_nodes = max_nodes
         self.merge_radius = merge_radius
+        self.merge_growth = merge_growth
         self.drop_policy: DropPolicy = drop_policy
         self.matrix = DistanceMatrix(max_nodes)
         self._goals: dict[int, Waypoint] = {}
@@ -113,8 +115,14 @@ class GoalList:
         self._goals[waypoint.id] = waypoint
         return waypoint.id
 
+    def current_merge_radius(self) -> float:
+        """``merge_radius`` up to half full, then growing linearly to ``merge_growth`` times that at the bound."""
+        over_half = min(1.0, max(0.0, 2 * len(self._goals) / self.max_nodes - 1))
+        return self.merge_radius * (1 + (self.merge_growth - 1) * over_half)
+
     def _near_existing(self, point: np.ndarray) -> bool:
-        if self.merge_radius <= 0 or not self._goals:
+        radius = self.current_merge_radius()
+        if radius <= 0 or not self._goals:
             return False
         gaps = np.linalg.norm(self.points() - point, axis=1)
-        return bool(gaps.min() < self.merge_radius)
+        return bool(gaps.min() < radius)

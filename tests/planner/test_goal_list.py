@@ -61,6 +61,20 @@ def test_merge_radius_dedupes_against_kept_and_same_batch():
     assert [w.point[0] for w in goals.waypoints()] == [0.0, 5.0, 2.0]
 
 
+def test_the_merge_radius_grows_with_the_fill_so_a_filling_list_takes_waypoints_farther_apart():
+    goals = GoalList(max_nodes=4, merge_radius=1.0, merge_growth=3.0)
+    goals.add(np.array([[0.0, 0, 0], [10.0, 0, 0]]), np.ones(2), stamp=0.0)
+    assert goals.current_merge_radius() == 1.0  # up to half full, as set
+    goals.add(np.array([[20.0, 0, 0]]), np.ones(1), stamp=1.0)
+    assert goals.current_merge_radius() == pytest.approx(2.0)  # three quarters: halfway to 3 m
+    result = goals.add(np.array([[11.5, 0, 0], [30.0, 0, 0]]), np.ones(2), stamp=2.0)  # 1.5 m off a kept one
+    assert result.merged == 1 and result.dropped == []
+    assert [w.point[0] for w in goals.waypoints()] == [0.0, 10.0, 20.0, 30.0]
+    fixed = GoalList(max_nodes=4, merge_radius=1.0)
+    fixed.add(np.array([[0.0, 0, 0], [10.0, 0, 0], [20.0, 0, 0], [11.5, 0, 0]]), np.ones(4), stamp=0.0)
+    assert len(fixed) == 4 and fixed.current_merge_radius() == 1.0
+
+
 def test_waypoints_keep_id_stamp_and_utility(rng):
     goals = GoalList(max_nodes=10, merge_radius=0)
     goals.add(rng.uniform(0, 9, (2, 3)), np.array([0.2, 0.7]), stamp=3.5)

@@ -58,6 +58,8 @@ def test_a_lockstepped_mission_has_the_simulator_wait_for_every_other_service(tm
         "odometry", "segmentation", "sampler", "validator", "planner", "supervisor"]
     assert stepped["planner"]["solution_limit"] == 1  # the in-memory benchmark's solve
     assert all(values["sequenced"] for values in stepped.values())  # the simulator hands out every message
+    publishers = stepped["sim_bridge"]["lockstep"]["publishers"]  # so that it can hand some ahead
+    assert publishers["odometry/odom"] == ["odometry"] and publishers["segmentation/labels"] == ["segmentation"]
     settled = configs(lockstep="settle")
     assert settled["sim_bridge"]["lockstep"]["order"] == "settle" and not any("sequenced" in v for v in settled.values())
     free = configs(lockstep="off")
