@@ -45,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level="INFO", format="%(asctime)s %(levelname)s %(name)s: %(message)s", datefmt="%H:%M:%S")
     args = parse_args(argv)
     zenoh_log = ZenohLog()
+    stop = StopRequest("router")  # before the session: a stop while it opens is a stop, not a kill
     try:
         settings = ZenohSettings(mode="router", config_file=args.config, listen=listen_endpoints(args))
         access_control = json.loads(zenoh_config(settings).get_json("access_control/enabled"))
@@ -53,7 +54,6 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TransportError) as e:
         print(f"sge-router: cannot start: {e}", file=sys.stderr)
         return 2
-    stop = StopRequest("router")
     log.info("router %s listening on %s%s", session.info.zid(), settings.listen or "the file's endpoints",
              ", access control on (refusals logged)" if access_control else "")
     try:
