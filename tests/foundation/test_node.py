@@ -1,9 +1,11 @@
-"""What every node shares: the counted, throttled log of a repeated event, and the stop flag."""
+"""What every node shares: the counted, throttled log of a repeated event, the stop flag, and the answer to a
+sequencing simulator's delivery."""
 
 import logging
 import os
 import signal
 
+from schemas import Sequenced
 from sge.bus import MemoryHub
 from sge.node import Node
 from sge.runtime import StopRequest
@@ -46,3 +48,28 @@ def test_stop_request_is_set_by_sigterm_and_names_it():
     finally:
         signal.signal(signal.SIGTERM, before[0])
         signal.signal(signal.SIGINT, before[1])
+
+
+class Held:
+    """A holding bus's two calls for a delivery: what each handled message publishes is given."""
+
+    def __init__(self, outputs: dict):
+        self.outputs, self.handled, self.pending = outputs, [], []
+
+    def handle_held(self, items, wait_s):
+        self.handled.append(list(items))
+        self.pending += [out for item in items for out in self.outputs.get(tuple(item), [])]
+
+    def published_since(self):
+        out, self.pending = self.pending, []
+        return out
+
+
+def test_a_delivery_is_answered_group_by_group_and_one_whose_groups_do_not_fit_is_handled_as_one():
+    bus, held = MemoryHub().bus(), Held({("labels", 1): [("candidates", 4)]})
+    bus.handle_held, bus.published_since = held.handle_held, held.published_since
+    node = Quiet(bus, ServiceSettings())
+    reply = node._deliver(Sequenced.grouped([[("labels", 1)], [("clock", 2)]]))
+    assert reply.split() == [[("candidates", 4)], []] and held.handled == [[("labels", 1)], [("clock", 2)]]
+    bad = node._deliver(Sequenced(items=[("labels", 1), ("clock", 2)], groups=[5]))
+    assert bad.split() == [[("candidates", 4)]] and node.counters["dropped.bad_groups"] == 1
