@@ -1,8 +1,10 @@
 """The bounded goal list: validated waypoints with stable ids, their source stamps and utilities.
 
 Bound and drop policy: at most ``max_nodes`` waypoints (the paper's real-time limit for the TSP).
-When a batch would overflow the list, the surplus is dropped from the existing waypoints and the
-new batch together, by ``drop_policy``:
+A new waypoint within the merge radius of a kept one (or of an earlier one of its batch) is merged
+away; past half full that radius grows with the fill (``merge_growth``), so a filling list takes in
+waypoints farther apart. When a batch would still overflow the list, the surplus is dropped from the
+existing waypoints and the new batch together, by ``drop_policy``:
 
 - ``oldest`` (default): the lowest ids go first. New waypoints carry what the robot sees now; the
   oldest were seen longest ago and have had the most chances to be visited or explored, so the
