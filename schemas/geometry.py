@@ -11,6 +11,11 @@ from schemas.base import Coordinate, Finite
 UNIT_TOLERANCE = 0.01  # on the squared norm, as tf2 checks a transform's quaternion
 
 
+def wrap_angle(angle):
+    """An angle (rad, a number or an array) brought into (-π, π]: a heading difference either way round."""
+    return np.angle(np.exp(1j * angle))
+
+
 class Vector3(BaseModel):
     model_config = ConfigDict(frozen=True)
 

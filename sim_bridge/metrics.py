@@ -23,6 +23,7 @@ from numba import njit
 
 from schemas import Header, SimMetrics
 from schemas.classes import CLASSES
+from schemas.geometry import wrap_angle
 from schemas.voxels import pack, unpack
 from sim_bridge.config import LidarSettings, VehicleSettings
 from sim_bridge.sensors import Lidar, base_matrix
@@ -122,7 +123,7 @@ class MetricsTracker:
     def on_pose(self, t: float, xyz, yaw: float, v: float, cls: int) -> None:
         p = np.asarray(xyz, float)
         if self.trajectory:  # the previous row's yaw
-            self.turning += abs(float(np.angle(np.exp(1j * (yaw - self.trajectory[-1][4])))))
+            self.turning += abs(float(wrap_angle(yaw - self.trajectory[-1][4])))
         self.trajectory.append((t, *p.tolist(), yaw, v, CLASSES[cls]))
         if self.last_point is None:
             self.last_point = p

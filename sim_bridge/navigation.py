@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from schemas import Header, NavGoal, NavStatus
+from schemas.geometry import wrap_angle
 from sim_bridge.config import NavSettings, VehicleSettings
 from sim_bridge.height_grid import GridPath, HeightGrid
 from sim_bridge.vehicle import VehicleState
@@ -27,10 +28,6 @@ class ActiveGoal:
     path: GridPath | None = None
     next_replan: float = 0.0
     next_report: float = 0.0
-
-
-def _wrap(angle: float) -> float:
-    return float(np.angle(np.exp(1j * angle)))
 
 
 class Navigator:
@@ -79,7 +76,7 @@ class Navigator:
             self._finish(now, "failed", "preempted")
         self.goals += 1
         bearing = np.arctan2(msg.position.y - state.y, msg.position.x - state.x)
-        self.goals_behind += msg.kind == "explore" and abs(_wrap(bearing - state.yaw)) > np.pi / 2
+        self.goals_behind += msg.kind == "explore" and abs(float(wrap_angle(bearing - state.yaw))) > np.pi / 2
         d = float(np.hypot(msg.position.x - state.x, msg.position.y - state.y))
         self.goal = ActiveGoal(msg, now, d, np.inf, now)
         self._report(now, msg, "active")
@@ -167,7 +164,7 @@ class Navigator:
         if g.msg.yaw is None:
             self._finish(now, "failed", "look goal without yaw")
             return 0.0, 0.0
-        alpha = _wrap(g.msg.yaw - state.yaw)
+        alpha = float(wrap_angle(g.msg.yaw - state.yaw))
         if abs(alpha) <= LOOK_TOLERANCE:
             self._finish(now, "reached")
             return 0.0, 0.0
@@ -187,7 +184,7 @@ class Navigator:
             t -= 1  # a lookahead point past a corner (a door jamb) would cut it: follow the path closer
         target = xy[t]
         dx, dy = target[0] - state.x, target[1] - state.y
-        alpha = _wrap(np.arctan2(dy, dx) - state.yaw)
+        alpha = float(wrap_angle(np.arctan2(dy, dx) - state.yaw))
         w_max = np.deg2rad(self.vehicle.max_yaw_rate_deg)
         if abs(alpha) > TURN_IN_PLACE:
             return 0.0, float(np.sign(alpha) * w_max)

@@ -6,6 +6,7 @@ from collections import deque
 
 import numpy as np
 
+from schemas.geometry import wrap_angle
 from sim_bridge.config import WheelOdometrySettings
 
 
@@ -41,7 +42,7 @@ class WheelOdometer:
         d = true[:3] - self._last[:3]
         heading = np.arctan2(d[1], d[0]) - self._last[3]
         forward = np.hypot(d[0], d[1]) * (1 + s.scale_error + s.slip_sigma * self.rng.standard_normal())
-        turn = np.angle(np.exp(1j * (true[3] - self._last[3])))
+        turn = wrap_angle(true[3] - self._last[3])
         turn = turn * (1 + s.yaw_scale_error) + np.deg2rad(s.yaw_sigma_deg) * self.rng.standard_normal()
         direction = self.pose[3] + heading
         self.pose += (forward * np.cos(direction), forward * np.sin(direction), 0.0, turn)  # planar, as wheels are

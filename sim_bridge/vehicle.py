@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from schemas.classes import CLASS_ID
+from schemas.geometry import wrap_angle
 from sim_bridge import embree
 from sim_bridge.config import VehicleSettings
 from sim_bridge.world import World
@@ -159,7 +160,7 @@ class Vehicle:
         w = _clip(yaw_rate_cmd, -w_max, w_max)
         heading = st.yaw + w * dt / 2
         end = np.array([[st.x + v * dt * np.cos(heading), st.y + v * dt * np.sin(heading)]])
-        st.yaw = float(np.angle(np.exp(1j * (st.yaw + w * dt))))
+        st.yaw = float(wrap_angle(st.yaw + w * dt))
         st.yaw_rate = w
         if v * dt <= 1e-9:
             st.v, self.blocked = v, False

@@ -6,6 +6,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from schemas import Header, Odometry, PointCloud, Pose, PoseStamped
+from schemas.geometry import wrap_angle
 
 
 def odometry_from_pose(msg: PoseStamped, previous: PoseStamped | None) -> Odometry:
@@ -14,7 +15,7 @@ def odometry_from_pose(msg: PoseStamped, previous: PoseStamped | None) -> Odomet
     if previous is not None and msg.stamp > previous.stamp:
         dt = msg.stamp - previous.stamp
         linear = (msg.pose.position.array() - previous.pose.position.array()) / dt
-        yaw_rate = float(np.angle(np.exp(1j * (msg.pose.yaw - previous.pose.yaw)))) / dt
+        yaw_rate = float(wrap_angle(msg.pose.yaw - previous.pose.yaw)) / dt
     return Odometry(
         header=Header(stamp=msg.stamp, frame_id="world", seq=msg.header.seq),
         pose=msg.pose,

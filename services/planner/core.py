@@ -13,6 +13,7 @@ import numpy as np
 from pydantic import Field
 
 from schemas.exploration import MAX_WAYPOINTS
+from schemas.geometry import wrap_angle
 from schemas.regions import ExploredVoxels, TabooRegions
 from services.planner.goal_list import AddResult, DropPolicy, GoalList, Waypoint
 from services.planner.tsp import SolverSettings, cheapest_insertion, solve_receding
@@ -172,7 +173,7 @@ class Planner:
         if self.params.heading_weight == 0 or self.yaw is None or not waypoints:
             return np.zeros(len(waypoints))
         offset = np.array([w.point[:2] for w in waypoints]) - self.robot[:2]
-        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(offset[:, 1], offset[:, 0]) - self.yaw))))
+        turn = np.abs(wrap_angle(np.arctan2(offset[:, 1], offset[:, 0]) - self.yaw))
         return self.params.heading_weight * turn
 
     def _head(self) -> int | None:

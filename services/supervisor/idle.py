@@ -14,6 +14,7 @@ from typing import Protocol
 import numpy as np
 
 from schemas.exploration import GoalKind
+from schemas.geometry import wrap_angle
 from services.supervisor.config import SupervisorConfig
 from services.supervisor.goals import Point, as_tuple
 from services.supervisor.mission import MissionState
@@ -62,7 +63,7 @@ class IdleBehaviour:
     def send_look(self) -> None:
         m = self.mission
         step = 2 * np.pi / (self.host.config.look_around_turns + 1)
-        self.host.send(as_tuple(m.robot), "look", yaw=float(np.angle(np.exp(1j * (m.heading + step)))))
+        self.host.send(as_tuple(m.robot), "look", yaw=float(wrap_angle(m.heading + step)))
 
     def end_look(self) -> None:
         m = self.mission
