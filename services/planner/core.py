@@ -30,6 +30,8 @@ class PlannerParams(SolverSettings):
     # Past half full the merge radius grows linearly to this many times merge_radius at the bound: a
     # filling list takes in waypoints farther apart, rather than dropping old ones when full (1: fixed)
     merge_growth: float = Field(3.0, ge=1)
+    # A full list merges its closest pair rather than dropping by drop_policy (see goal_list.py)
+    merge_when_full: bool = True
     # The cost of ending the route: "none" = zero (paper default, open path), else the distance
     # back to (0, 0, 0) or to the first robot position seen, times return_weight.
     return_to: ReturnTo = "none"
@@ -58,7 +60,8 @@ class GoalRoute:
 class Planner:
     def __init__(self, params: PlannerParams):
         self.params = params
-        self.goals = GoalList(params.max_nodes, params.merge_radius, params.drop_policy, params.merge_growth)
+        self.goals = GoalList(params.max_nodes, params.merge_radius, params.drop_policy, params.merge_growth,
+                              params.merge_when_full)
         self.explored = ExploredVoxels()
         self.taboo = TabooRegions()
         self.robot: np.ndarray | None = None
@@ -67,11 +70,11 @@ class Planner:
         self.order: list[int] = []  # ids of the last plan, in visiting order (the warm start)
         self.now = 0.0  # latest message time seen
 
-    def set_params(self, params: PlannerParams) -> list[int]:
-        """New parameters at run time; returns the ids dropped when the bound was lowered."""
+    def set_params(self, params: PlannerParams) -> tuple[list[int], list[int]]:
+        """New parameters at run time; returns the ids merged away and dropped when the bound was lowered."""
         self.params = params
         self.goals.merge_radius, self.goals.drop_policy = params.merge_radius, params.drop_policy
-        self.goals.merge_growth = params.merge_growth
+        self.goals.merge_growth, self.goals.merge_when_full = params.merge_growth, params.merge_when_full
         self.goals.max_nodes = params.max_nodes
         return self.goals.enforce_bound(self._head())
 

@@ -3,17 +3,19 @@
 Bound and drop policy: at most ``max_nodes`` waypoints (the paper's real-time limit for the TSP).
 A new waypoint within the merge radius of a kept one (or of an earlier one of its batch) is merged
 away; past half full that radius grows with the fill (``merge_growth``), so a filling list takes in
-waypoints farther apart. When a batch would still overflow the list, the surplus is dropped from the
-existing waypoints and the new batch together, by ``drop_policy``:
+waypoints farther apart. When a batch would still overflow the list, the list merges its closest
+pair, as often as it must (``merge_when_full``): the newer of the two goes, the older keeps its id and
+place. A full list so gives up density, never a region: every place it took in keeps a goal near it.
+
+With ``merge_when_full`` off, the surplus is dropped from the existing waypoints and the new batch
+together, by ``drop_policy``:
 
 - ``oldest`` (default): the lowest ids go first. New waypoints carry what the robot sees now; the
-  oldest were seen longest ago and have had the most chances to be visited or explored, so the
-  list keeps taking in fresh goals and a full list of unreachable old goals never stalls the
-  exploration.
+  oldest were seen longest ago and have had the most chances to be visited or explored.
 - ``lowest_utility``: the lowest utility goes first (ties: the oldest).
 - ``farthest``: the farthest from the robot goes first (ties: the oldest).
 
-The head of the current plan (the goal the robot is driving to) is never dropped.
+The head of the current plan (the goal the robot is driving to) is never merged away or dropped.
 """
 
 from __future__ import annotations
@@ -41,15 +43,17 @@ class Waypoint:
 class AddResult:
     added: list[int] = field(default_factory=list)
     merged: int = 0  # within merge_radius of an existing (or earlier) waypoint
-    dropped: list[int] = field(default_factory=list)  # ids removed to respect the bound (old or new)
+    merged_full: list[int] = field(default_factory=list)  # ids removed as the newer of the closest pair (old or new)
+    dropped: list[int] = field(default_factory=list)  # ids removed by drop_policy (old or new)
 
 
 class GoalList:
     def __init__(self, max_nodes: int, merge_radius: float = 0.0, drop_policy: DropPolicy = "oldest",
-                 merge_growth: float = 1.0):
+                 merge_growth: float = 1.0, merge_when_full: bool = False):
         self.max_nodes = max_nodes
         self.merge_radius = merge_radius
         self.merge_growth = merge_growth
+        self.merge_when_full = merge_when_full
         self.drop_policy: DropPolicy = drop_policy
         self.matrix = DistanceMatrix(max_nodes)
         self._goals: dict[int, Waypoint] = {}
@@ -79,7 +83,7 @@ class GoalList:
                 continue
             result.added.append(self._insert(Waypoint(self.next_id, point.copy(), float(stamp), float(u))))
             self.next_id += 1
-        result.dropped = self.enforce_bound(protect)
+        result.merged_full, result.dropped = self.enforce_bound(protect)
         result.added = [i for i in result.added if i in self._goals]
         return result
 
@@ -97,13 +101,24 @@ class GoalList:
                 removed.append(waypoint.id)
         return removed
 
-    def enforce_bound(self, protect: int | None = None) -> list[int]:
+    def enforce_bound(self, protect: int | None = None) -> tuple[list[int], list[int]]:
+        """Back within the bound: the ids merged away (``merge_when_full``), then those dropped."""
+        merged = []
+        while self.merge_when_full and len(self._goals) > self.max_nodes:
+            merged += self.remove([self._newer_of_closest_pair(protect).id])
         surplus = len(self._goals) - self.max_nodes
         if surplus <= 0:
-            return []
+            return merged, []
         candidates = [w for w in self._goals.values() if w.id != protect]
         candidates.sort(key=self._drop_key)
-        return self.remove([w.id for w in candidates[:surplus]])
+        return merged, self.remove([w.id for w in candidates[:surplus]])
+
+    def _newer_of_closest_pair(self, protect: int | None) -> Waypoint:
+        goals = list(self._goals.values())
+        gaps = self.matrix.sub([w.slot for w in goals])[1:, 1:]
+        np.fill_diagonal(gaps, np.inf)
+        a, b = sorted(np.unravel_index(np.argmin(gaps), gaps.shape), key=lambda k: goals[k].id)
+        return goals[a] if goals[b].id == protect else goals[b]
 
     def _drop_key(self, w: Waypoint) -> tuple:
         if self.drop_policy == "lowest_utility":

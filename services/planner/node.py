@@ -66,10 +66,11 @@ class PlannerNode(Node):
             result, rejected = self.planner.add_waypoints(msg.points, msg.utility, msg.stamp)
         self.counters["added"] += len(result.added)
         self.counters["merged"] += result.merged
+        self.counters["removed.merged_full"] += len(result.merged_full)
         self.counters["removed.full"] += len(result.dropped)
         for reason, count in rejected.items():
             self.counters[f"rejected.{reason}"] += count
-        if result.added or result.dropped:
+        if result.added or result.merged_full or result.dropped:
             self._changed_by_batch()
 
     def on_odom(self, msg: Odometry) -> None:
@@ -107,9 +108,10 @@ class PlannerNode(Node):
         self._changed()
 
     def reconfigure(self, config: PlannerConfig) -> None:
-        dropped = self.planner.set_params(config)
+        merged, dropped = self.planner.set_params(config)
+        self.counters["removed.merged_full"] += len(merged)
         self.counters["removed.full"] += len(dropped)
-        if dropped:
+        if merged or dropped:
             self._changed()
 
     def _changed(self, replan: bool = True) -> None:

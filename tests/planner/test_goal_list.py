@@ -75,6 +75,33 @@ def test_the_merge_radius_grows_with_the_fill_so_a_filling_list_takes_waypoints_
     assert len(fixed) == 4 and fixed.current_merge_radius() == 1.0
 
 
+def test_a_full_list_merges_its_closest_pair_and_keeps_a_goal_near_every_place_it_took_in():
+    rng = np.random.default_rng(3)  # the robot sees 6 waypoints at each of 30 places 10 m apart
+    batches = np.array([[10.0 * b, 0, 0] for b in range(30)])[:, None, :] + rng.uniform(-3, 3, (30, 6, 3))
+    merging, dropping = GoalList(max_nodes=20, merge_when_full=True), GoalList(max_nodes=20)
+    for b, batch in enumerate(batches):
+        assert merging.add(batch, np.ones(6), stamp=float(b)).dropped == []
+        dropping.add(batch, np.ones(6), stamp=float(b))
+        assert len(merging) == len(dropping) <= 20
+
+    def farthest_from_a_goal(goals):
+        taken = batches.reshape(-1, 3)
+        return np.linalg.norm(taken[:, None, :] - goals.points()[None, :, :], axis=2).min(axis=1).max()
+
+    assert [w.id for w in dropping.waypoints()] == list(range(160, 180))  # the oldest went, their regions too
+    assert farthest_from_a_goal(merging) < 20.0 < 200.0 < farthest_from_a_goal(dropping)
+
+
+def test_the_newer_of_the_closest_pair_goes_unless_it_is_the_head():
+    goals = GoalList(max_nodes=3, merge_when_full=True)
+    goals.add(np.array([[0.0, 0, 0], [10.0, 0, 0], [30.0, 0, 0]]), np.ones(3), stamp=0.0)
+    result = goals.add(np.array([[12.0, 0, 0]]), np.ones(1), stamp=1.0)
+    assert result.merged_full == [3] and result.added == [] and result.dropped == []
+    result = goals.add(np.array([[8.5, 0, 0]]), np.ones(1), stamp=2.0, protect=4)
+    assert result.merged_full == [1] and result.added == [4]  # the head stays, its older neighbour goes
+    assert [w.point[0] for w in goals.waypoints()] == [0.0, 30.0, 8.5]
+
+
 def test_waypoints_keep_id_stamp_and_utility(rng):
     goals = GoalList(max_nodes=10, merge_radius=0)
     goals.add(rng.uniform(0, 9, (2, 3)), np.array([0.2, 0.7]), stamp=3.5)

@@ -113,14 +113,16 @@ def test_malformed_taboo_list_is_dropped_and_logged_and_the_planner_goes_on(tmp_
     assert d.plans[-1].ids.tolist() == [1] and d.node.counters["removed.taboo"] == 1
 
 
-def test_bound_holds_on_the_bus(tmp_path):
-    d = Driver(tmp_path, max_nodes=12)
+@pytest.mark.parametrize("merge_when_full", [True, False])
+def test_bound_holds_on_the_bus(tmp_path, merge_when_full):
+    d = Driver(tmp_path, max_nodes=12, merge_when_full=merge_when_full)
     d.odom(0.0, 0, 0)
     rng = np.random.default_rng(5)
     for k in range(6):
         d.waypoints(float(k + 1), rng.uniform(-30, 30, (5, 3)))
         assert len(d.plans[-1].ids) <= 12
-    assert d.node.counters["removed.full"] == 30 - 12
+    counted = d.node.counters["removed.merged_full"], d.node.counters["removed.full"]
+    assert counted == ((30 - 12, 0) if merge_when_full else (0, 30 - 12))
 
 
 def mission_phase_one(d: Driver):
