@@ -5,7 +5,7 @@ A new waypoint within the merge radius of a kept one (or of an earlier one of it
 away; past half full that radius grows with the fill (``merge_growth``), so a filling list takes in
 waypoints farther apart. When a batch would still overflow the list, the list merges its closest
 pair, as often as it must (``merge_when_full``): the newer of the two goes, the older keeps its id and
-place. A full list so gives up density, never a region: every place it took in keeps a goal near it.
+place. A full list so gives up density rather than whole regions: its goals stay spread over what it took in.
 
 With ``merge_when_full`` off, the surplus is dropped from the existing waypoints and the new batch
 together, by ``drop_policy``:
