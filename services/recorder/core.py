@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 from schemas import DecodeError, Message, decode
 from schemas.keys import (
+    CAMERA_INFO,
     DEPTH,
     EXPLORED,
     LABELS,
@@ -27,7 +28,8 @@ from services.recorder.live import LiveServer
 from services.recorder.mcap_file import SGE_ENCODING, McapFile
 from services.recorder.views import FoxgloveViews
 
-HEAVY = frozenset({RGB, DEPTH, LABELS, LABELS_GT, SAMPLER_DEBUG, LIDAR, REGISTERED_SCAN})
+# viewed at most view_rate_hz: the images and clouds (most of the bytes) and the camera's calibration (it never changes)
+RATE_LIMITED = frozenset({RGB, DEPTH, LABELS, LABELS_GT, SAMPLER_DEBUG, LIDAR, REGISTERED_SCAN, CAMERA_INFO})
 UNKNOWN_ENCODING = "unknown"  # a key no SGE topic owns: its bytes are kept, their format is not known
 
 
@@ -83,9 +85,9 @@ class Recorder:
             self._write_view(channel, view, log_time_ns, nanoseconds(msg.stamp), to_live, adds)
 
     def _view_due(self, topic: Topic, log_time_ns: int) -> bool:
-        """Images and clouds are viewed at most ``view_rate_hz`` (of log time, the time a viewer plays
-        by): they are most of the bytes."""
-        if topic not in HEAVY or not self.view_period:
+        """Whether a view is due: ``RATE_LIMITED`` topics at most ``view_rate_hz`` of log time (the time a
+        viewer plays by), the rest every message."""
+        if topic not in RATE_LIMITED or not self.view_period:
             return True
         last = self._last_view.get(topic)
         if last is not None and last <= log_time_ns < last + self.view_period * 1e9:

@@ -6,11 +6,15 @@ from services.recorder.config import RecorderConfig
 from services.recorder.core import Recorder
 from services.recorder.live import LiveServer
 from services.recorder.mcap_file import McapFile, recording_path
+from sge.allocator import keep_freed_memory
 from sge.bus import Bus
 from sge.node import Node
 
 MB = 1e6
 RESEND_PERIOD_S = 0.2  # how soon a client that subscribes late gets what its channels last carried
+# Every sample is copied out of Zenoh and every chunk built, compressed and written in fresh buffers of
+# megabytes: kept on the heap (glibc's largest threshold) they are reused, not faulted in anew each time.
+HEAP_BELOW, TRIM_ABOVE = 32 << 20, 64 << 20
 
 
 class RecorderNode(Node):
@@ -20,6 +24,8 @@ class RecorderNode(Node):
         super().__init__(bus, config)
         if config.output is None and config.live_port is None:
             raise ValueError("nothing to do: give an output file (output) or a live_port to serve on")
+        if not keep_freed_memory(HEAP_BELOW, TRIM_ABOVE):
+            self.log.info("the C library's allocator cannot be tuned here: large buffers are mapped anew each time")
         self.file = McapFile(recording_path(config.output), config.compression, config.chunk_bytes) if config.output else None
         self.live = None
         if config.live_port is not None:

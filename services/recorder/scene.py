@@ -15,6 +15,7 @@ GOAL = fg.Color(r=1.0, g=0.2, b=0.8, a=1.0)
 TABOO_CUBE = fg.Color(r=1.0, g=0.1, b=0.1, a=0.35)
 GRAPH = fg.Color(r=0.6, g=0.6, b=0.6, a=0.8)
 EXPLORED_CUBE = fg.Color(r=0.3, g=0.7, b=1.0, a=0.15)
+IDENTITY = fg.Quaternion(w=1.0)  # Foxglove's messages are immutable, so one object serves every pose
 
 
 def timestamp(stamp: float) -> fg.Timestamp:
@@ -23,7 +24,11 @@ def timestamp(stamp: float) -> fg.Timestamp:
 
 
 def at(x: float, y: float, z: float) -> fg.Pose:
-    return fg.Pose(position=fg.Vector3(x=float(x), y=float(y), z=float(z)), orientation=fg.Quaternion(w=1.0))
+    return fg.Pose(position=fg.Vector3(x=float(x), y=float(y), z=float(z)), orientation=IDENTITY)
+
+
+def extent(size: float) -> fg.Vector3:
+    return fg.Vector3(x=size, y=size, z=size)
 
 
 def scene_entity(msg: Message, id_: str, **primitives) -> fg.SceneEntity:
@@ -36,18 +41,30 @@ def entity(msg: Message, id_: str, **primitives) -> fg.SceneUpdate:
     return fg.SceneUpdate(entities=[scene_entity(msg, id_, **primitives)])
 
 
+def poses(points: np.ndarray) -> list[fg.Pose]:
+    """One pose per row; plain floats (``tolist``) are several times cheaper to hand over than numpy scalars."""
+    return [fg.Pose(position=fg.Vector3(x=x, y=y, z=z), orientation=IDENTITY)
+            for x, y, z in np.asarray(points, float).reshape(-1, 3).tolist()]
+
+
 def spheres(points: np.ndarray, size: float, colour: fg.Color) -> list[fg.SpherePrimitive]:
-    return [fg.SpherePrimitive(pose=at(*p), size=fg.Vector3(x=size, y=size, z=size), color=colour) for p in points]
+    size = extent(size)
+    return [fg.SpherePrimitive(pose=pose, size=size, color=colour) for pose in poses(points)]
 
 
 def cubes(centres: np.ndarray, sizes, colour: fg.Color) -> list[fg.CubePrimitive]:
-    return [fg.CubePrimitive(pose=at(*c), size=fg.Vector3(x=s, y=s, z=s), color=colour)
-            for c, s in zip(centres, np.broadcast_to(sizes, len(centres)), strict=True)]
+    """Cubes of one size (the explored voxels) or each its own (taboo regions)."""
+    if np.ndim(sizes) == 0:
+        extents = [extent(float(sizes))] * len(centres)
+    else:
+        extents = [extent(s) for s in np.asarray(sizes, float).tolist()]
+    return [fg.CubePrimitive(pose=pose, size=size, color=colour)
+            for pose, size in zip(poses(centres), extents, strict=True)]
 
 
 def line(points: np.ndarray, colour: fg.Color, kind=fg.LinePrimitiveLineType.LineStrip) -> fg.LinePrimitive:
-    return fg.LinePrimitive(type=kind, pose=at(0, 0, 0), thickness=0.08, points=[fg.Point3(x=x, y=y, z=z) for x, y, z in points],
-                            color=colour)
+    points = [fg.Point3(x=x, y=y, z=z) for x, y, z in np.asarray(points, float).reshape(-1, 3).tolist()]
+    return fg.LinePrimitive(type=kind, pose=at(0, 0, 0), thickness=0.08, points=points, color=colour)
 
 
 def candidates(msg: WaypointCandidates) -> fg.SceneUpdate:

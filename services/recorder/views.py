@@ -7,6 +7,7 @@ SGE topic they come from.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -69,11 +70,14 @@ def fg_pose(pose: Pose) -> fg.Pose:
     return fg.Pose(position=fg.Vector3(x=p.x, y=p.y, z=p.z), orientation=fg.Quaternion(x=q.x, y=q.y, z=q.z, w=q.w))
 
 
-def label_colours(classes: list[str]) -> np.ndarray:
-    """(256, 3) uint8: the palette's colour for each class id of this image's own table."""
+@functools.cache
+def label_colours(classes: tuple[str, ...]) -> np.ndarray:
+    """(256, 3) uint8, read-only: the palette's colour for each class id of this image's own table (made
+    once per table)."""
     lut = np.tile(np.array(UNKNOWN_CLASS, np.uint8), (256, 1))
     for i, name in enumerate(classes[:256]):
         lut[i] = PALETTE.get(name, UNKNOWN_CLASS)
+    lut.flags.writeable = False
     return lut
 
 
@@ -109,7 +113,7 @@ def rgb(msg: Message) -> fg.RawImage:
 
 
 def labels(msg: LabelImage) -> fg.RawImage:
-    return raw_image(msg, label_colours(msg.classes)[msg.data], "rgb8")
+    return raw_image(msg, label_colours(tuple(msg.classes)).take(msg.data, axis=0), "rgb8")
 
 
 def depth(msg: DepthImage) -> fg.RawImage:
