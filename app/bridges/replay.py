@@ -24,7 +24,7 @@ from pathlib import Path
 
 from app import preflight
 from app.access import PUBLISHERS
-from app.bridges.recording import Recorded, Report, profile, read_recording
+from app.bridges.recording import Gaps, Recorded, Report, profile, read_recording
 from app.bridges.stepping import NotSequenced, Stepper
 from app.launch_config import NATIVE_ROUTER_LISTEN
 from schemas import Message
@@ -65,8 +65,9 @@ def recorded(path: Path, args: argparse.Namespace, report: Report) -> Iterator[t
         for r in in_sent_order(read_recording(path, report)):
             yield r.publish_time_ns * 1e-9, r.topic, r.service, r.msg
         return
-    inputs = Ros2Config.load(args.map).inputs if args.map else None
+    inputs, gaps = Ros2Config.load(args.map).inputs if args.map else None, Gaps(path, report)
     for time_ns, topic, msg in read_bag(path, inputs, report):
+        gaps.see(topic.path, topic, time_ns)
         yield time_ns * 1e-9, topic, None, msg
 
 
@@ -163,12 +164,14 @@ def main(argv: list[str]) -> int:
     finally:
         time.sleep(0.2)  # let the last control messages leave before the session closes
         bus.close()
-    problems, wall = sum(report.counts.values()), time.monotonic() - started
+    gaps, wall = report.counts.pop("gap", 0), time.monotonic() - started
+    problems = sum(report.counts.values())
     sim_rate = f", sim time {clocks.per(wall):.2f}x real time" if clocks.per(wall) else ""
     print(f"sge replay: {sent} messages replayed from {args.file} in {wall:.1f} s ({paced.per(wall) or 0:.2f}x as "
           f"recorded{sim_rate}), "
           f"{left_out} left out (--keys, --skip, --lockstep), {problems} unreadable"
           + (f" ({', '.join(f'{k} {v}' for k, v in sorted(report.counts.items()))})" if problems else "")
+          + (f", {gaps} gaps in sensor streams (replayed with their timing)" if gaps else "")
           + (f"; kept step with {', '.join(args.lockstep)}: {stepper.dispatches} deliveries, "
              f"{sum(stepper.lost.values())} messages unanswered" if stepper else ""),
           file=sys.stderr)

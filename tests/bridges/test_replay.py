@@ -18,8 +18,11 @@ from mcap.reader import make_reader
 from app.bridges.recording import Recorded, Report, read_recording
 from app.bridges.replay import in_sent_order
 from app.mission.cli import write_configs
-from schemas import Header, MissionProgress
+from schemas import Header, MissionProgress, NavGoal, SimClock, encode
+from schemas.geometry import Vector3
 from schemas.keys import PROGRESS, Stream, parse_key
+from services.recorder.core import Recorder
+from services.recorder.mcap_file import McapFile
 from sge.bus.session import ZenohBus
 from sge.settings import ZenohSettings
 from tests.bridges.conftest import RECORDED, read_with_mcap_core
@@ -64,6 +67,25 @@ def test_a_damaged_chunk_is_skipped_and_the_chunks_after_it_are_read(recorded, t
     assert report.counts["bad_chunk"] == 1 and not report.counts["truncated"]
     assert f"byte ~{victim.chunk_start_offset}" in report.problems[0]
     assert sge_messages(path) - 2000 < len(read) < sge_messages(path)  # one chunk's worth lost, no more
+
+
+def test_a_sensor_stream_that_falls_silent_is_reported_as_a_gap_and_the_rest_is_read(tmp_path):
+    path = tmp_path / "gap.mcap"
+    clock = [(i / 10, "sge/robot/sim/clock", encode(SimClock(header=Header(stamp=i / 10)))) for i in range(50)]
+    clock += [(8.0 + i / 10, "sge/robot/sim/clock", encode(SimClock(header=Header(stamp=8.0 + i / 10)))) for i in range(20)]
+    goal = NavGoal(header=Header(stamp=0.5), goal_id=1, position=Vector3(x=1.0, y=0.0, z=0.0))
+    goals = [(t, "sge/robot/nav/goal", encode(goal)) for t in (0.55, 7.55)]  # event-driven: 7 s apart is no gap
+    file = McapFile(path)
+    recorder = Recorder(file, None, foxglove=False, view_rate_hz=1.0, count=lambda *a: None)
+    for t, key, payload in sorted(clock + goals):
+        recorder.add(key, payload, log_time_ns=round(t * 1e9))
+    file.close()
+    report = Report()
+    assert len(list(read_recording(path, report))) == 72
+    assert report.counts == {"gap": 1}
+    [line] = report.problems
+    assert f"{path}: channel sge/robot/sim/clock: nothing for 3.1 s (it came every 0.10 s) from 4.9 s" in line
+    assert "byte ~" in line
 
 
 def test_replay_republishes_the_recording_over_zenoh(recorded, tmp_path):
