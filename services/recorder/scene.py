@@ -41,10 +41,13 @@ def entity(msg: Message, id_: str, **primitives) -> fg.SceneUpdate:
     return fg.SceneUpdate(entities=[scene_entity(msg, id_, **primitives)])
 
 
+def rows(points: np.ndarray) -> list[list[float]]:
+    """(x, y, z) rows as plain floats: several times cheaper to hand to Foxglove's messages than numpy scalars."""
+    return np.asarray(points, float).reshape(-1, 3).tolist()
+
+
 def poses(points: np.ndarray) -> list[fg.Pose]:
-    """One pose per row; plain floats (``tolist``) are several times cheaper to hand over than numpy scalars."""
-    return [fg.Pose(position=fg.Vector3(x=x, y=y, z=z), orientation=IDENTITY)
-            for x, y, z in np.asarray(points, float).reshape(-1, 3).tolist()]
+    return [fg.Pose(position=fg.Vector3(x=x, y=y, z=z), orientation=IDENTITY) for x, y, z in rows(points)]
 
 
 def spheres(points: np.ndarray, size: float, colour: fg.Color) -> list[fg.SpherePrimitive]:
@@ -63,7 +66,7 @@ def cubes(centres: np.ndarray, sizes, colour: fg.Color) -> list[fg.CubePrimitive
 
 
 def line(points: np.ndarray, colour: fg.Color, kind=fg.LinePrimitiveLineType.LineStrip) -> fg.LinePrimitive:
-    points = [fg.Point3(x=x, y=y, z=z) for x, y, z in np.asarray(points, float).reshape(-1, 3).tolist()]
+    points = [fg.Point3(x=x, y=y, z=z) for x, y, z in rows(points)]
     return fg.LinePrimitive(type=kind, pose=at(0, 0, 0), thickness=0.08, points=points, color=colour)
 
 
