@@ -52,6 +52,7 @@ services:
       SGE_SIM_BRIDGE_ZENOH__MODE: client
       SGE_SIM_BRIDGE_ZENOH__CONNECT: '["tcp/router:7447"]'
       SGE_SIM_BRIDGE_ZENOH__LISTEN: "[]"
+      SGE_SIM_BRIDGE_STATE_DIR: /var/lib/sge/state/sim_bridge
     healthcheck:
       <<: *health
       test: ["CMD", "python", "-m", "sge.health", "sim_bridge", "--config", "/etc/sge/sim_bridge.yaml"]

@@ -66,7 +66,7 @@ SERVICES: dict[str, ServiceSpec] = {
     s.name: s
     for s in (
         _service("sim_bridge", "sim_bridge", "SimConfig", "SimNode", profile="sim", planners=ALL_PLANNERS,
-                 writes_results=True, drives_clock=True,
+                 writes_results=True, drives_clock=True, keeps_state=True,
                  virtual_time=_frozen({"real_time_factor": 1.0})),
         _service("odometry", "services.odometry", "OdometryConfig", "OdometryNode", planners=ALL_PLANNERS),
         _service("segmentation", "services.segmentation", "SegmentationConfig", "SegmentationNode", planners=SGE_PLANNERS),

@@ -1,10 +1,9 @@
 """``sge bench faults``: a mission survives ``kill -9`` of each of its processes.
 
-The mission runs twice as ``sge run`` child processes: once undisturbed, once with every service but
-the simulator, and the router, sent SIGKILL in turn at evenly spaced wall times. The launcher restarts
-each; the planner and supervisor resume from the mission's state folder. A table compares the runs
-(``<out>/faults.md``). The simulator is spared: it keeps no state, so a restarted one is a new world
-at t = 0 (robot back at the start, its explored volume and coverage from zero), not the same mission.
+The mission runs twice as ``sge run`` child processes: once undisturbed, once with every service and
+the router sent SIGKILL in turn at evenly spaced wall times. The launcher restarts each; the simulator,
+planner and supervisor resume from the mission's state folder. A table compares the runs
+(``<out>/faults.md``).
 """
 
 from __future__ import annotations
@@ -30,7 +29,8 @@ CRASHED = re.compile(r"^\[launch\] (\S+) crashed")
 NO_ANSWER = re.compile(r"'lockstep\.no_answer\.(\w+)': (\d+)")
 NEVER_ARRIVED = re.compile(r"'dropped\.never_arrived\.[^']+': (\d+)")
 STOPPED = re.compile(r"^\[(\w+)\] .* stopped after .*counters")
-RESTORED = {"planner": re.compile(r"^\[planner\] .*restored (\d+) waypoints"),
+RESTORED = {"sim_bridge": re.compile(r"^\[sim_bridge\] .*(resumed at t=\S+ s \(step \d+\))"),
+            "planner": re.compile(r"^\[planner\] .*restored (\d+) waypoints"),
             "supervisor": re.compile(r"^\[supervisor\] .*(resumed mission.*)$")}
 
 
@@ -72,7 +72,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     mission_args(p, budget=240.0, rtf=4.0)
     p.add_argument("--lockstep", choices=["exact", "settle", "off"], default=DEFAULT_LOCKSTEP)
     p.add_argument("--out", type=Path, default=Path("results/bench/faults"))
-    p.add_argument("--only", help="comma-separated processes to kill (default: every one but sim_bridge)")
+    p.add_argument("--only", help="comma-separated processes to kill (default: every one)")
     return p.parse_args(argv)
 
 
@@ -197,7 +197,8 @@ def _num(value, fmt: str) -> str:
 def table(args: argparse.Namespace, runs: list[Run]) -> str:
     rows = [(r.label, outcome(r)) for r in runs]
     head = ["run", "rc", "end", "sim s", "wall s", "coverage %", "explored m³", "taboo", "visited", "failed goals",
-            "restarts seen", "unanswered calls", "messages waited for in vain", "planner restored", "supervisor resumed"]
+            "restarts seen", "unanswered calls", "messages waited for in vain", "simulator resumed", "planner restored",
+            "supervisor resumed"]
     out = [f"# sge bench faults: {args.world} seed {args.seed}, budget {args.budget:.0f} s sim, rtf {args.rtf:g}, "
            f"--lockstep {args.lockstep}", "",
            "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -208,7 +209,8 @@ def table(args: argparse.Namespace, runs: list[Run]) -> str:
         out.append("| " + " | ".join([label, str(o["rc"]), o["end"], _num(o["sim_time"], ".1f"), _num(o["wall_s"], ".0f"),
                                       _num(o["coverage"], ".2f"), _num(o["explored_volume"], ".1f"), _num(o["taboo"], "d"),
                                       _num(o["visited"], "d"), _num(o["failed"], "d"), restarts, missed, waited,
-                                      o["restored"]["planner"], o["restored"]["supervisor"]]) + " |")
+                                      o["restored"]["sim_bridge"], o["restored"]["planner"],
+                                      o["restored"]["supervisor"]]) + " |")
     a, b = rows[0][1]["coverage"], rows[-1][1]["coverage"]
     out += ["", f"coverage difference (faults − clean): {_num(None if a is None or b is None else b - a, '+.2f')} points"]
     faults = runs[-1]
@@ -216,8 +218,7 @@ def table(args: argparse.Namespace, runs: list[Run]) -> str:
     out += [f"| {k.name} | {k.pid} | {k.at_s:.0f} | {_num(k.back_after_s, '.1f')} |" for k in faults.kills]
     if faults.missed:
         out += ["", "not killed (not running at its turn, or the mission had ended): " + ", ".join(faults.missed)]
-    out += ["", "sim_bridge is not killed: it keeps no state, so a restarted simulator is a new world at t = 0."]
-    out += ["unanswered calls: the simulator's lockstep.no_answer.<service> counter (a call to it that came "
+    out += ["", "unanswered calls: the simulator's lockstep.no_answer.<service> counter (a call to it that came "
             "back unanswered: the step waited for it to be back and handed it the same messages again); messages "
             "waited for in vain: a sequenced service's dropped.never_arrived counters (handed a message it never "
             "got, not even from the publisher's cache, it waits call_timeout_s / 4 for it)."]
@@ -227,7 +228,7 @@ def table(args: argparse.Namespace, runs: list[Run]) -> str:
 def main(argv: list[str]) -> int:
     args = parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    targets = args.only.split(",") if args.only else [n for n in mission_services("sge") if n != "sim_bridge"] + [ROUTER.name]
+    targets = args.only.split(",") if args.only else [*mission_services("sge"), ROUTER.name]
     clean, faults = Run("clean", args.out / "clean"), Run("faults", args.out / "faults")
     print(f"sge bench faults: clean run in {clean.results}", file=sys.stderr, flush=True)
     run_mission(args, clean, [], 0.0)

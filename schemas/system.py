@@ -52,12 +52,15 @@ class Sequenced(Message):
     named by its topic path and its publisher's sequence number on it (waiting up to ``wait_s`` for
     one still on its way). The answer names, the same way, what the service published meanwhile.
     ``groups``: the items in consecutive groups of these sizes (empty: one group); the answer has a
-    group per group of the request, what was published after handling it."""
+    group per group of the request, what was published after handling it. ``call`` n > 0: the n-th
+    request of the step stamped ``header.stamp``, which a service that has answered it answers again
+    alike without handling anything (a simulator restarted from its last step asks again); 0: none."""
 
     SCHEMA: ClassVar[str] = "sge.Sequenced"
     items: list[tuple[Name, int]] = Field(default_factory=list, max_length=MAX_SEQUENCED_ITEMS)
     groups: list[int] = Field(default_factory=list, max_length=MAX_SEQUENCED_ITEMS)
     wait_s: float = Field(1.0, ge=0, le=MAX_WAIT_S)
+    call: int = Field(0, ge=0)
 
     @classmethod
     def grouped(cls, groups: list[list[tuple[str, int]]], **fields) -> Sequenced:

@@ -64,6 +64,7 @@ class Node:
             bus.serve_call(DELIVER, self._deliver, service=self.name)
         bus.subscribe(CONFIG, self._on_config, service=self.name)
         self._clock = -1.0
+        self._answered: tuple[float, dict[int, Sequenced]] = (-1.0, {})  # a step's numbered calls: see _deliver
         bus.subscribe(CLOCK, self._on_clock)
         bus.serve(SYNC, self._sync_reply, service=self.name, when_idle=True)
 
@@ -85,8 +86,13 @@ class Node:
                          clock=self._clock)
 
     def _deliver(self, request: Sequenced) -> Sequenced:
-        """A sequencing simulator's request: handle what it names, answer with what that published."""
+        """A sequencing simulator's request: handle what it names, answer with what that published.
+        A numbered call of the step answered last is answered the same again, and nothing is handled twice."""
         self.bus.published_since()  # what timers sent in between is not part of the sequence
+        step, answered = self._answered
+        if request.call and request.header.stamp == step and request.call in answered:
+            self.counters["deliver.asked_again"] += 1
+            return answered[request.call]
         groups = request.split()
         if groups is None:
             self.count("dropped.bad_groups", "delivery groups %s do not split its %d items: handled as one",
@@ -94,7 +100,12 @@ class Node:
             groups = [request.items]
         with self.timings.stage("deliver"):
             published = [self._handle_group(items, request.wait_s) for items in groups]
-        return Sequenced.grouped(published, header=Header(stamp=self._clock))
+        reply = Sequenced.grouped(published, header=Header(stamp=self._clock))
+        if request.call:
+            if request.header.stamp != step:
+                self._answered = (request.header.stamp, answered := {})
+            answered[request.call] = reply
+        return reply
 
     def _handle_group(self, items: list[tuple[str, int]], wait_s: float) -> list[tuple[str, int]]:
         self.bus.handle_held(items, wait_s)

@@ -12,7 +12,7 @@ class CorruptState(ValueError):
 
     def __init__(self, message: str, reason: str = "invalid"):
         super().__init__(message)
-        self.reason = reason  # unreadable, malformed, version or invalid
+        self.reason = reason  # unreadable, malformed, checksum, version or invalid
 
 
 def move_aside(path: Path) -> Path | None:

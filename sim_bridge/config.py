@@ -1,3 +1,4 @@
+from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -123,6 +124,8 @@ class SimConfig(ServiceSettings):
     max_sim_time: float = 0.0  # s; 0 = until stopped
     results_dir: str = "results/sim"
     results_period_s: float = 30.0  # sim time between metrics.json / trajectory.csv rewrites
+    # where each step's end is saved (sge run gives one), so a restarted simulator goes on from there: None, not kept
+    state_dir: Path | None = None
     explorable_volume: bool = True  # compute (or load from cache) the ground truth for coverage
     # places the ground truth looks from: every reachable cell of this grid (multiples of 0.5 m), so that
     # no run, looking from wherever it drives, passes it by more than rounding

@@ -52,6 +52,7 @@ class VoxelSet:
         self.voxel = voxel
         self.keys: set[int] = set()
         self.grid: np.ndarray | None = None
+        self.added: list[tuple[np.ndarray, list[int]]] | None = None  # kept once take_added is called
         if bounds is not None:
             self.lo = np.floor(np.asarray(bounds[0], float) / voxel).astype(np.int64) - 2
             shape = np.floor(np.asarray(bounds[1], float) / voxel).astype(np.int64) + 3 - self.lo
@@ -61,13 +62,27 @@ class VoxelSet:
     def add(self, points: np.ndarray) -> None:
         if not len(points):
             return
-        if self.grid is None:
-            self.keys.update(voxel_keys(points, self.voxel).tolist())
-            return
-        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-        outside = _mark(points, self.voxel, self.lo, self.grid)
-        if len(outside):  # a return beyond the bounds (noise at the edge): keep it as a key
-            self.keys.update(voxel_keys(points[outside], self.voxel).tolist())
+        cells, outside = np.zeros(0, np.int64), points
+        if self.grid is not None:
+            points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+            cells, beyond = _mark(points, self.voxel, self.lo, self.grid)
+            outside = points[beyond]  # returns beyond the bounds (noise at the edge) are kept as keys
+        keys = voxel_keys(outside, self.voxel).tolist() if len(outside) else []
+        if self.added is not None:
+            self.added.append((cells, [k for k in keys if k not in self.keys]))
+        self.keys.update(keys)
+
+    def take_added(self) -> tuple[np.ndarray, np.ndarray]:
+        """Grid cells (flat indices) and keys newly hit since the last call; the first call starts keeping them."""
+        added, self.added = self.added or [], []
+        cells = np.concatenate([np.zeros(0, np.int64)] + [c for c, _ in added])
+        return cells, np.array([k for _, keys in added for k in keys], np.int64)
+
+    def put(self, cells: np.ndarray, keys: np.ndarray) -> None:
+        """Mark grid cells (flat indices) and keys as hit: what take_added gave, back."""
+        if self.grid is not None:
+            self.grid.reshape(-1)[cells] = True
+        self.keys.update(keys.tolist())
 
     def __len__(self) -> int:
         return len(self.keys) + (int(np.count_nonzero(self.grid)) if self.grid is not None else 0)
@@ -90,19 +105,24 @@ class VoxelSet:
 
 @njit(cache=True, nogil=True)
 def _mark(points, voxel, lo, grid):
-    """Sets the voxel of every point inside the grid; returns the indices of the others."""
-    outside = np.empty(len(points), np.int64)
-    count = 0
+    """Sets the voxel of every point inside the grid; returns the flat indices of the voxels newly set
+    and the indices of the points outside."""
+    outside, new = np.empty(len(points), np.int64), np.empty(len(points), np.int64)
+    count = added = 0
+    nj, nk = grid.shape[1], grid.shape[2]
     for p in range(len(points)):
         i = np.int64(np.floor(points[p, 0] / voxel)) - lo[0]
         j = np.int64(np.floor(points[p, 1] / voxel)) - lo[1]
         k = np.int64(np.floor(points[p, 2] / voxel)) - lo[2]
-        if 0 <= i < grid.shape[0] and 0 <= j < grid.shape[1] and 0 <= k < grid.shape[2]:
-            grid[i, j, k] = True
+        if 0 <= i < grid.shape[0] and 0 <= j < nj and 0 <= k < nk:
+            if not grid[i, j, k]:
+                grid[i, j, k] = True
+                new[added] = (i * nj + j) * nk + k
+                added += 1
         else:
             outside[count] = p
             count += 1
-    return outside[:count]
+    return new[:added], outside[:count]
 
 
 class MetricsTracker:

@@ -2,13 +2,15 @@ import logging
 import time
 from collections import Counter
 
-from schemas import HazardPoints, NavGoal, Sequenced
+from schemas import HazardPoints, Header, NavGoal, Sequenced
 from schemas.keys import DELIVER, HAZARDS, METRICS, NAV_GOAL, ODOM, SYNC
 from sge.bus import Bus
 from sge.node import Node
+from sge.state_files import CorruptState, move_aside
 from sim_bridge.config import SimConfig
 from sim_bridge.lockstep import Baseline, Item, Sequence
 from sim_bridge.sim import STEP_SENSORS, Simulator
+from sim_bridge.state import StepState
 from sim_bridge.world import World
 
 
@@ -25,10 +27,13 @@ class SimNode(Node):
     def __init__(self, bus: Bus, config: SimConfig, world: World | None = None):
         super().__init__(bus, config)
         self.sim = Simulator(config, world)
-        self.finished = False
+        self._state = StepState(config.state_dir) if config.state_dir is not None else None
+        self._restore()
+        self.finished = self.sim.finished
         self.started = not config.lockstep.services
         self._baseline: Baseline | None = None  # see _settle
         self._sequence: Sequence | None = None  # see _deliver_all
+        self._calls = 0  # deliveries asked for in this step, numbered so a service answers a repeated one alike
         self._gone: dict[str, float] = {}  # lock-stepped service -> bus time it vanished (see _waiting_for_restart)
         self._given_up: set[str] = set()  # vanished and not back in time: what is sent to it is lost
         if config.lockstep.services:
@@ -40,6 +45,31 @@ class SimNode(Node):
         bus.serve(METRICS, self.sim.snapshot)
         bus.timer(config.physics_dt / config.real_time_factor, self.tick)
         self.log.info("world %s (seed %d), spawn %s", self.sim.world.name, config.seed, self.sim.world.spawn)
+
+    def _restore(self) -> None:
+        """Go on from the last step a simulator before this one finished; files that do not restore are moved aside."""
+        if self._state is None:
+            return
+        try:
+            resumed = self._state.restore(self.sim)
+        except CorruptState as e:
+            self.counters[f"state_rejected.{e.reason}"] += 1
+            moved = [move_aside(path) for path in (self._state.state_path, self._state.journal_path)]
+            self.log.warning("starting at t=0: rejected state files (%s, moved to %s): %s", e.reason,
+                             ", ".join(p.name for p in moved if p) or "nowhere: could not be moved", e)
+            return
+        if resumed is not None:
+            self.counters["state_restored"] += 1
+            self.log.info("resumed at t=%.1f s (step %d) from %s", resumed.time, resumed.steps, self._state.folder)
+
+    def _save(self) -> None:
+        if self._state is None:
+            return
+        try:
+            with self.timings.stage("save"):
+                self._state.save(self.sim)
+        except OSError as e:
+            self.count("state_save_failed", "could not save the step's state: %s", e)
 
     def reconfigure(self, config: SimConfig) -> None:
         pending = self.sim.reconfigure(config)
@@ -60,13 +90,22 @@ class SimNode(Node):
         if self._sequence and self._sequence.pending:  # a step a service left unfinished: it is back
             with self.timings.stage("lockstep"):
                 self._deliver_all()
+            self._step_done()
             return
         with self.timings.stage("step"):
             out = self.sim.step()
+        self._calls = 0
         self._publish(out)
         if self.config.lockstep.services:
             with self.timings.stage("lockstep"):
                 self._deliver_all() if self._sequence else self._settle()
+        self._step_done()
+
+    def _step_done(self) -> None:
+        """Save the step once every service has handled it; say so once the last one is."""
+        if self._sequence and self._sequence.pending:
+            return
+        self._save()
         if self.sim.finished:
             self.finished = True
             self.log.info("max_sim_time %.1f s reached; results in %s", self.sim.time, self.config.results_dir)
@@ -154,7 +193,8 @@ class SimNode(Node):
         if service == self.name:
             return [self._handle_group(items, wait_s) for items in groups]
         with self.timings.stage(f"deliver.{service}"):
-            request = Sequenced.grouped(groups, wait_s=wait_s)
+            self._calls += 1
+            request = Sequenced.grouped(groups, wait_s=wait_s, header=Header(stamp=self.sim.time), call=self._calls)
             reply = self.bus.call(DELIVER, request, service, lockstep.call_timeout_s)
         if reply is not None:
             published = reply.split()

@@ -163,6 +163,19 @@ class Camera:
         shape = (s.height, s.width)
         return CameraFrame(rgb.reshape(*shape, 3), depth.reshape(shape), labels.reshape(shape))
 
+    def noise_drawn_from(self) -> dict | None:
+        """The state its generator had when the noise was drawn (None: not drawn yet)."""
+        return None if self._noise is None else self._noise.drawn_from
+
+    def restore_noise(self, rng: np.random.Generator, drawn_from: dict | None) -> None:
+        """Draw the noise again as it was drawn from ``drawn_from``, leaving ``rng`` where it is."""
+        if drawn_from is None:
+            return
+        now = rng.bit_generator.state
+        rng.bit_generator.state = drawn_from
+        self._noise = _NoiseBank(3 * len(self.dirs), rng)
+        rng.bit_generator.state = now
+
     def _noise_bank(self, rng: np.random.Generator | None) -> _NoiseBank | None:
         if rng is None:
             return None
@@ -176,7 +189,7 @@ class _NoiseBank:
     Drawn from (and advancing) the sensor's own Generator, so a seed still fixes every frame."""
 
     def __init__(self, size: int, rng: np.random.Generator):
-        self.rng = rng
+        self.rng, self.drawn_from = rng, rng.bit_generator.state
         self._normal = rng.standard_normal(4 * size, dtype=np.float32)
         self._uniform = rng.random(2 * size, dtype=np.float32)
 

@@ -153,10 +153,12 @@ def test_natively_the_services_join_the_router_the_launcher_starts():
 
 
 def test_services_that_keep_state_get_the_missions_state_folder(tmp_path):
-    specs = {s.name: s for s in topology(["planner", "supervisor", "sampler", "validator"], state_root=tmp_path / "state")}
+    names = ["sim_bridge", "planner", "supervisor", "sampler", "validator"]
+    specs = {s.name: s for s in topology(names, state_root=tmp_path / "state")}
     assert specs["planner"].env["SGE_PLANNER_STATE_DIR"] == f"{tmp_path}/state/planner"
     assert specs["supervisor"].env["SGE_SUPERVISOR_STATE_DIR"] == f"{tmp_path}/state/supervisor"
     assert specs["sampler"].env["SGE_SAMPLER_STATE_DIR"] == f"{tmp_path}/state/sampler"  # its RNG
+    assert specs["sim_bridge"].env["SGE_SIM_BRIDGE_STATE_DIR"] == f"{tmp_path}/state/sim_bridge"  # its last step
     assert not any(k.endswith("_STATE_DIR") for k in specs["validator"].env)
 
 

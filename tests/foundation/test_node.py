@@ -5,7 +5,7 @@ import logging
 import os
 import signal
 
-from schemas import Sequenced
+from schemas import Header, Sequenced
 from sge.bus import MemoryHub
 from sge.node import Node
 from sge.runtime import StopRequest
@@ -73,3 +73,19 @@ def test_a_delivery_is_answered_group_by_group_and_one_whose_groups_do_not_fit_i
     assert reply.split() == [[("candidates", 4)], []] and held.handled == [[("labels", 1)], [("clock", 2)]]
     bad = node._deliver(Sequenced(items=[("labels", 1), ("clock", 2)], groups=[5]))
     assert bad.split() == [[("candidates", 4)]] and node.counters["dropped.bad_groups"] == 1
+
+
+def test_a_numbered_call_asked_again_is_answered_alike_and_nothing_is_handled_twice():
+    bus, held = MemoryHub().bus(), Held({("labels", 1): [("candidates", 4)], ("labels", 9): [("candidates", 5)]})
+    bus.handle_held, bus.published_since = held.handle_held, held.published_since
+    node = Quiet(bus, ServiceSettings())
+
+    def ask(item, stamp, call):
+        return node._deliver(Sequenced(items=[item], header=Header(stamp=stamp), call=call)).split()
+
+    assert ask(("labels", 1), 0.5, 1) == [[("candidates", 4)]]
+    assert ask(("labels", 9), 0.5, 1) == [[("candidates", 4)]]  # a restarted simulator asks for its step again
+    assert held.handled == [[("labels", 1)]] and node.counters["deliver.asked_again"] == 1
+    assert ask(("labels", 9), 0.6, 1) == [[("candidates", 5)]]  # the next step's first call is new
+    assert ask(("labels", 1), 0.0, 0) == ask(("labels", 1), 0.0, 0) == [[("candidates", 4)]]  # unnumbered: always handled
+    assert len(held.handled) == 4

@@ -157,11 +157,11 @@ def test_a_client_without_a_certificate_of_the_ca_cannot_join(router, tls, tmp_p
 
 
 def test_a_session_on_the_loopback_tcp_listener_may_do_nothing(router, tls):
-    endpoint, loopback, _ = router
+    endpoint, loopback, log = router
     robot = bus_as("sim_bridge", tls, endpoint)
     anonymous = ZenohBus("robot", ZenohSettings(mode="client", connect=[loopback], shared_memory=False))
     supervisor = bus_as("supervisor", tls, endpoint)
-    buses = [robot, anonymous, supervisor]
+    buses, anonymous_id = [robot, anonymous, supervisor], anonymous.session_id()
     try:
         goals = heard(robot, NAV_GOAL)
         overheard = heard(anonymous, NAV_GOAL)
@@ -175,6 +175,7 @@ def test_a_session_on_the_loopback_tcp_listener_may_do_nothing(router, tls):
             bus.close()
     assert [g.goal_id for g in goals] == [2]
     assert [g.goal_id for g in overheard] == [666]  # only its own, delivered inside its session
+    assert router_log_says(log, f"refused: zid {anonymous_id} may not put on sge/robot/nav/goal"), log.read_text()[-3000:]
 
 
 def test_the_committed_router_config_is_what_sge_acl_writes():

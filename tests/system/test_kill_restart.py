@@ -96,3 +96,16 @@ def test_a_lock_stepped_mission_with_its_sampler_and_planner_killed_drives_the_u
     assert any(line.startswith("[sampler]") and "restored the RNG" in line for line in lines)
     path = [(tmp_path / run / "sim" / "trajectory.csv").read_text() for run in ("clean", "faults")]
     assert path[0] == path[1]  # every step of the robot, as undisturbed
+
+
+@pytest.mark.system
+@pytest.mark.timeout(330)
+def test_a_lock_stepped_mission_with_its_simulator_killed_goes_on_from_its_last_step(tmp_path):
+    box_mission(tmp_path / "clean")
+    lines = box_mission(tmp_path / "faults", [("sim_bridge", lambda results: sampler_frames(results) >= 60)])
+    assert "[launch] sim_bridge crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
+    resumed = [line for line in lines if line.startswith("[sim_bridge]") and "resumed at t=" in line]
+    assert resumed, "the restarted simulator did not resume"
+    assert float(re.search(r"resumed at t=(\S+) s", resumed[-1])[1]) > 0
+    path = [(tmp_path / run / "sim" / "trajectory.csv").read_text() for run in ("clean", "faults")]
+    assert path[0] == path[1]  # every step of the robot, as undisturbed
