@@ -14,7 +14,7 @@ import numpy as np
 from schemas import Header, NavStatus, Plan, Vector3, WaypointEvent
 from schemas.exploration import GoalKind
 from services.supervisor.config import SupervisorConfig
-from services.supervisor.errors import ClockWentBack, InvalidInput, StaleGoal, UnknownGoal
+from services.supervisor.errors import ClockWentBack, InvalidInput, StaleGoal, StaleStamp, UnknownGoal
 from services.supervisor.explored import ExploredRegion
 from services.supervisor.goals import ActiveGoal, Point, Target, as_tuple, traverse_time
 from services.supervisor.idle import IdleBehaviour
@@ -23,7 +23,11 @@ from services.supervisor.outbox import Outbox
 from services.supervisor.policy import Action, Event, State, transition
 from services.supervisor.taboo import fitted_half_size, taboo_duration
 
-CLOCK_RESET_TOLERANCE_S = 5.0  # stamps this far behind ``now`` mean a new run (a restarted simulator)
+# Stamps this far behind ``now`` are a new run (a simulator restarted at t = 0) once that many of them
+# in a row, none current between them, have gone on that far, each at most the jitter behind the last;
+# until then they are dropped, so late or replayed messages cannot end the mission.
+CLOCK_RESET_TOLERANCE_S = 5.0
+CLOCK_RESET_CONFIRM_MESSAGES, CLOCK_RESET_CONFIRM_S, CLOCK_JITTER_S = 10, 1.0, 0.2
 
 
 class Supervisor:
@@ -48,7 +52,8 @@ class Supervisor:
             A.FAIL_REVISIT: idle.fail_revisit, A.ABORT_REVISIT: idle.abort_revisit,
             A.LIFT_TABOO: self._lift_taboo, A.DECLARE_COMPLETE: idle.declare_complete,
         }
-        self.last_scan: np.ndarray | None = None  # the newest registered scan, to fit taboo cubes
+        self.last_scan: np.ndarray | None = None  # the newest registered scan's finite points, to fit taboo cubes
+        self._behind: tuple[int, float, float] | None = None  # stamps far behind now: how many, first, last
 
     def reconfigure(self, config: SupervisorConfig) -> None:
         """Thresholds apply from now on; a new voxel size restarts the explored set (announced in full)."""
@@ -69,9 +74,19 @@ class Supervisor:
         m = self.mission
         if not np.isfinite(stamp):
             raise InvalidInput(f"non-finite stamp {stamp}")
-        if stamp < m.now - CLOCK_RESET_TOLERANCE_S:
-            raise ClockWentBack(f"stamp {stamp:.3f} is {m.now - stamp:.1f} s behind the mission clock")
-        m.now = max(m.now, stamp)
+        if stamp >= m.now - CLOCK_RESET_TOLERANCE_S:
+            self._behind = None
+            m.now = max(m.now, stamp)
+            return
+        count, first, last = self._behind or (0, stamp, stamp)
+        if stamp < last - CLOCK_JITTER_S:  # not a clock going on: count again from here
+            count, first, last = 0, stamp, stamp
+        count, last = count + 1, max(last, stamp)
+        self._behind = (count, first, last)
+        what = f"stamp {stamp:.3f} is {m.now - stamp:.1f} s behind the mission clock"
+        if count >= CLOCK_RESET_CONFIRM_MESSAGES and last - first >= CLOCK_RESET_CONFIRM_S:
+            raise ClockWentBack(f"{what}, and {count} messages in a row have gone on from {first:.3f}")
+        raise StaleStamp(what)
 
     def observe_odom(self, stamp: float, position: np.ndarray, yaw: float | None = None) -> None:
         if not np.all(np.isfinite(position)) or (yaw is not None and not np.isfinite(yaw)):
@@ -91,8 +106,9 @@ class Supervisor:
         if centre is None:
             raise InvalidInput("registered scan before any robot position")
         skipped = m.explored.skipped
-        self.last_scan = np.asarray(points)
-        fresh = m.explored.add_scan(self.last_scan, centre)
+        points = np.asarray(points)
+        self.last_scan = points[np.isfinite(points).all(axis=1)]  # NaN: a return the sensor did not get
+        fresh = m.explored.add_scan(points, centre)
         if m.explored.skipped > skipped:
             self.counters["explored_out_of_range"] += m.explored.skipped - skipped
         if len(fresh):

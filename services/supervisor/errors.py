@@ -13,6 +13,12 @@ class InvalidInput(SupervisorError):
     reason = "invalid_input"
 
 
+class StaleStamp(InvalidInput):
+    """Stamped far behind the mission clock, and no clock has gone on from there yet (a late or replayed message)."""
+
+    reason = "stale_stamp"
+
+
 class UnknownGoal(SupervisorError):
     reason = "unknown_goal"
 

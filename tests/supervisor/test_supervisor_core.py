@@ -4,7 +4,7 @@ import pytest
 from schemas import Header, NavStatus, Plan
 from services.supervisor.config import SupervisorConfig
 from services.supervisor.core import Supervisor
-from services.supervisor.errors import ClockWentBack, InvalidInput, UnknownGoal
+from services.supervisor.errors import ClockWentBack, InvalidInput, StaleStamp, UnknownGoal
 from services.supervisor.policy import State
 
 
@@ -345,7 +345,7 @@ def test_bad_inputs_raise_typed_errors_and_leave_the_state_alone():
     sup.observe_plan(Plan.model_construct(ids=np.array([5, 6]), points=np.array([[np.nan, 0, 0], [4, 0, 0]]),
                                           source_stamps=np.zeros(2)))
     assert sup.counters["plan_points_invalid"] == 1 and [t.waypoint_id for t in sup.mission.plan] == [6]
-    with pytest.raises(ClockWentBack):
+    with pytest.raises(StaleStamp):
         sup.observe_odom(sup.mission.now - 60.0, np.zeros(3))
     assert sup.mission.state is State.NAVIGATING and sup.mission.active.goal_id == 1 and sup.mission.visited == sup.mission.failed == 0
 
@@ -388,3 +388,29 @@ def test_a_goal_that_fails_in_a_doorway_bans_the_doorway_not_the_rooms():
     sup.observe_plan(plan([30, 0, 0], ids=[2]))  # in the open, far from every return
     sup.observe_nav_status(status(2, "failed", 3.0))
     assert sup.mission.taboo.entries[1].half_size == pytest.approx(2.0)  # the 4 m cube of 64 m³
+
+
+def test_returns_the_sensor_did_not_get_do_not_size_a_taboo_cube():
+    """NaN x or y beside a finite height (a damaged scan) once made a NaN cube, and its TabooList refused."""
+    sup = make(taboo_volume=64.0, taboo_min_side=1.0)
+    sup.observe_scan(0.5, np.array([[np.nan, 0.0, 0.5], [10.0, np.inf, 0.8], [10.0, 0.6, 0.7]]), np.zeros(3))
+    sup.observe_plan(plan([10, 0, 0]))
+    sup.observe_nav_status(status(1, "failed", 2.0))
+    assert sup.mission.taboo.entries[0].half_size == pytest.approx(0.6)
+    assert sup.mission.taboo.message(sup.mission.now).half_sizes.tolist() == [pytest.approx(0.6)]
+
+
+def test_stale_stamps_are_dropped_and_only_a_clock_going_on_behind_is_a_new_run():
+    sup = make()
+    sup.observe_odom(100.0, np.zeros(3))
+    for k in range(50):  # replayed messages of a few stamps, with current ones between some
+        with pytest.raises(StaleStamp):
+            sup.observe_odom([0.4, 3.0, 0.2][k % 3], np.zeros(3))
+        if k % 7 == 0:
+            sup.observe_odom(100.0 + k / 10, np.zeros(3))
+    assert sup.mission.now == 104.9
+    for k in range(9):  # a simulator restarted at t = 0: its clock goes on
+        with pytest.raises(StaleStamp):
+            sup.observe_odom(0.1 * (k + 1), np.zeros(3))
+    with pytest.raises(ClockWentBack, match="10 messages in a row"):
+        sup.observe_odom(1.1, np.zeros(3))

@@ -165,9 +165,12 @@ def test_clock_going_back_starts_a_new_mission():
     h = Harness()
     h.odom(100.0, 0.0)
     h.plan([5, 0, 0], ids=[1])
-    h.odom(0.0, 0.0)  # the simulator restarted
+    h.odom(0.0, 0.0)  # the simulator restarted, or a message replayed: dropped
+    assert h.node.counters["dropped.odom.stale_stamp"] == 1 and h.node.mission.goal_counter == 1
+    for k in range(1, 11):  # its clock goes on: a new mission
+        h.odom(0.1 * k, 0.0)
     assert h.node.counters["missions_reset"] == 1
-    assert h.node.mission.goal_counter == 0 and h.node.mission.now == 0.0
+    assert h.node.mission.goal_counter == 0 and h.node.mission.now == 1.0
 
 
 def run_mission_until_restart(h):
