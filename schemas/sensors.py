@@ -48,8 +48,8 @@ class CameraInfo(Message):
     fy: float = Field(gt=0, allow_inf_nan=False)
     cx: Finite
     cy: Finite
-    depth_min: float = 0.1
-    depth_max: float = 20.0
+    depth_min: float = Field(0.1, ge=0, allow_inf_nan=False)
+    depth_max: float = Field(20.0, gt=0, allow_inf_nan=False)
     mount: Pose = Pose()  # base_link -> camera optical frame
 
 

@@ -32,6 +32,10 @@ class FrameMismatch(SamplerError):
     reason = "size_mismatch"
 
 
+class UtilityNotFinite(SamplerError):
+    reason = "utility_not_finite"
+
+
 @dataclass(frozen=True)
 class Selection:
     """The sampled pixels of one frame, and the maps they were drawn from."""
@@ -177,6 +181,8 @@ class Sampler:
         U = self.utility_map(labels, depth, classes, camera)
         table, z_range = self.table(classes), depth_range(self.config, camera)
         rows = row_sums(U)
+        if not np.isfinite(rows).all():
+            raise UtilityNotFinite("the utility is not finite (infinite depths inside the camera's depth range?)")
         flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
         crossing = approach_crosses(labels, np.column_stack([u, v]), depth.ravel()[flat], camera, table.hazard,

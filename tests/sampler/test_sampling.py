@@ -3,10 +3,12 @@
 import itertools
 
 import numpy as np
+import pytest
+from pydantic import ValidationError
 from scipy.stats import chisquare
 
 from services.sampler.config import SamplerConfig
-from services.sampler.core import Sampler, probability, sample_indices
+from services.sampler.core import Sampler, UtilityNotFinite, probability, sample_indices
 
 from .conftest import camera_for, labels_of
 
@@ -74,6 +76,17 @@ def test_invalid_depth_pixels_are_never_drawn():
     drawn = set(map(tuple, selection.pixels.tolist()))
     assert drawn <= {(2, v) for v in range(4)} | {(3, v) for v in range(1, 4)}
     assert selection.P[depth != 5.0].sum() == 0
+
+
+def test_a_utility_that_is_not_finite_is_a_dropped_frame_not_a_crash():
+    """The codec refuses an infinite depth range; a core called in-process still holds against one."""
+    labels = labels_of(["ground ground ground ground"] * 4)
+    depth = np.full(labels.shape, np.inf, np.float32)
+    camera = camera_for(labels).model_copy(update={"depth_max": np.inf})
+    with pytest.raises(UtilityNotFinite):
+        Sampler(SamplerConfig(m=8, seed=1)).select(labels, depth, _classes(), camera)
+    with pytest.raises(ValidationError, match="depth_max"):
+        camera_for(labels, depth_max=np.inf)
 
 
 def test_same_seed_same_pixels_and_uniform_mode():
