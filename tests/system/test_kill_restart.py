@@ -1,4 +1,4 @@
-"""A mission survives ``kill -9``: the launcher restarts the service, it resumes from its state, and a
+"""A mission survives ``kill -9``: the launcher restarts the process, it resumes from its state, and a
 lock-stepped mission then drives the path it would have driven undisturbed."""
 
 import json
@@ -13,6 +13,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from app.services import ROUTER, mission_services
 from bench.faults import is_process, latest_pids, log_lines
 
 
@@ -84,28 +85,23 @@ def box_mission(results, kills=()) -> list[str]:
 
 @pytest.mark.system
 @pytest.mark.timeout(330)
-def test_a_lock_stepped_mission_with_its_sampler_and_planner_killed_drives_the_undisturbed_path(tmp_path):
+def test_a_lock_stepped_mission_with_every_process_and_the_router_killed_in_turn_drives_the_undisturbed_path(tmp_path):
+    """The simulator first: it goes on from the last step every service had handled."""
     box_mission(tmp_path / "clean")
-    lines = box_mission(tmp_path / "faults", [
-        ("sampler", lambda results: sampler_frames(results) >= 40),
-        ("planner", lambda results: sampler_frames(results) >= 100
-         and saved_waypoints(results / "state" / "planner" / "planner.npz") > 0),
-    ])
-    assert "[launch] sampler crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
-    assert "[launch] planner crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
+    names = ["sim_bridge", *(n for n in mission_services("sge") if n != "sim_bridge"), ROUTER.name]
+
+    def ready(k: int, name: str):
+        def due(results) -> bool:  # the planner once it has saved a waypoint to restore
+            planned = name != "planner" or saved_waypoints(results / "state" / "planner" / "planner.npz") > 0
+            return sampler_frames(results) >= 20 * (k + 1) and planned
+        return due
+
+    lines = box_mission(tmp_path / "faults", [(name, ready(k, name)) for k, name in enumerate(names)])
+    for name in names:
+        assert f"[launch] {name} crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
     assert any(line.startswith("[sampler]") and "restored the RNG" in line for line in lines)
-    path = [(tmp_path / run / "sim" / "trajectory.csv").read_text() for run in ("clean", "faults")]
-    assert path[0] == path[1]  # every step of the robot, as undisturbed
-
-
-@pytest.mark.system
-@pytest.mark.timeout(330)
-def test_a_lock_stepped_mission_with_its_simulator_killed_goes_on_from_its_last_step(tmp_path):
-    box_mission(tmp_path / "clean")
-    lines = box_mission(tmp_path / "faults", [("sim_bridge", lambda results: sampler_frames(results) >= 60)])
-    assert "[launch] sim_bridge crashed (killed by SIGKILL); restart 1/3 in 0.5 s" in lines
-    resumed = [line for line in lines if line.startswith("[sim_bridge]") and "resumed at t=" in line]
-    assert resumed, "the restarted simulator did not resume"
-    assert float(re.search(r"resumed at t=(\S+) s", resumed[-1])[1]) > 0
+    assert any(re.match(r"^\[planner\] .*restored [1-9]\d* waypoints", line) for line in lines)
+    resumed = [m for m in map(re.compile(r"^\[sim_bridge\] .*resumed at t=(\S+) s").match, lines) if m]
+    assert resumed and float(resumed[-1][1]) > 0, "the restarted simulator did not resume"
     path = [(tmp_path / run / "sim" / "trajectory.csv").read_text() for run in ("clean", "faults")]
     assert path[0] == path[1]  # every step of the robot, as undisturbed
