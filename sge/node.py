@@ -103,7 +103,8 @@ class Node:
         reply = Sequenced.grouped(published, header=Header(stamp=self._clock))
         if request.call:
             if request.header.stamp != step:
-                self._answered = (request.header.stamp, answered := {})
+                answered = {}
+                self._answered = (request.header.stamp, answered)
             answered[request.call] = reply
         return reply
 
