@@ -72,6 +72,10 @@ class SamplerConfig(ServiceSettings):
     hazard_stride: int = Field(default=2, ge=1)  # every n-th row and column of hazard pixels is projected
     hazard_cell: float = Field(default=0.25, gt=0)  # m: one published point per square this wide
 
+    # A traversable or object-of-interest pixel labelled with less confidence than this draws no goal and
+    # attracts none: a network's doubtful pixels sit at class edges and far off, where U is highest. Labels
+    # without a confidence (the oracle's) are taken as certain. 0: every pixel counts.
+    min_confidence: float = Field(default=0.9, ge=0, le=1)
     mode: Literal["utility", "uniform"] = "utility"  # uniform: every traversable pixel with valid depth
     replace: bool = False  # False: m distinct pixels (sequential sampling without replacement)
     seed: int = 0

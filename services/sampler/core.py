@@ -51,6 +51,7 @@ class Selection:
     crossing_hazard: int  # sampled pixels refused: their approach crosses a hazard class
     hazard_pixels: np.ndarray  # (K, 2) int32 (u, v) of hazard pixels, hazards.py
     hazard_depth: np.ndarray  # (K,) float32, their depth
+    doubtful: int = 0  # traversable or interest pixels ignored for their labels' low confidence
 
     @property
     def has_hazards(self) -> bool:
@@ -177,9 +178,12 @@ class Sampler:
             return uniform(labels, depth, table, z_range)
         return utility(labels, depth, table, self.config, z_range)
 
-    def select(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo) -> Selection:
-        U = self.utility_map(labels, depth, classes, camera)
+    def select(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo,
+               confidence: np.ndarray | None = None) -> Selection:
+        check_frame(labels, depth, camera, confidence)
         table, z_range = self.table(classes), depth_range(self.config, camera)
+        certain, doubtful = without_doubtful(labels, confidence, table, self.config.min_confidence)
+        U = self.utility_map(certain, depth, classes, camera)
         rows = row_sums(U)
         if not np.isfinite(rows).all():
             raise UtilityNotFinite("the utility is not finite (infinite depths inside the camera's depth range?)")
@@ -189,7 +193,7 @@ class Sampler:
                                     self.config.approach_half_width)
         flat, u, v = flat[~crossing], u[~crossing], v[~crossing]
         hazards, hazard_depth = hazard_pixels(labels, depth, table.hazard, z_range, self.config.hazard_stride)
-        reason = "" if len(flat) else empty_reason(labels, depth, table, z_range, self.config.mode == "uniform")
+        reason = "" if len(flat) else empty_reason(certain, depth, table, z_range, self.config.mode == "uniform")
         return Selection(
             pixels=np.column_stack([u, v]).astype(np.int32),
             utility=U.ravel()[flat].astype(np.float32),
@@ -202,7 +206,23 @@ class Sampler:
             crossing_hazard=int(crossing.sum()),
             hazard_pixels=hazards,
             hazard_depth=hazard_depth,
+            doubtful=doubtful,
         )
+
+
+def without_doubtful(labels: np.ndarray, confidence: np.ndarray | None, table: RoleTable,
+                     threshold: float) -> tuple[np.ndarray, int]:
+    """The labels with each traversable or object-of-interest pixel of confidence below ``threshold`` (or
+    NaN) given an ignored id, and how many there were."""
+    if confidence is None or threshold <= 0 or table.ignored_id is None:
+        return labels, 0
+    doubtful = (cv2.LUT(labels, table.draws_goals) > 0) & ~(confidence >= threshold)
+    count = int(np.count_nonzero(doubtful))
+    if count == 0:
+        return labels, 0
+    certain = labels.copy()
+    certain[doubtful] = table.ignored_id
+    return certain, count
 
 
 def unknown_in_view(labels: np.ndarray, classes, table: RoleTable) -> tuple[str, ...]:
@@ -211,11 +231,13 @@ def unknown_in_view(labels: np.ndarray, classes, table: RoleTable) -> tuple[str,
                  if np.isin(labels, [i for i, n in enumerate(classes) if n == name]).any())
 
 
-def check_frame(labels: np.ndarray, depth: np.ndarray, camera: CameraInfo) -> None:
+def check_frame(labels: np.ndarray, depth: np.ndarray, camera: CameraInfo, confidence: np.ndarray | None = None) -> None:
     if labels.ndim != 2 or labels.size == 0:
         raise FrameMismatch(f"label image has shape {labels.shape}")
     if labels.shape != depth.shape:
         raise FrameMismatch(f"labels {labels.shape} and depth {depth.shape} differ in size")
+    if confidence is not None and confidence.shape != labels.shape:
+        raise FrameMismatch(f"labels {labels.shape} and their confidence {confidence.shape} differ in size")
     if (camera.height, camera.width) != labels.shape:
         raise FrameMismatch(f"camera info is {camera.width}x{camera.height}, labels {labels.shape[1]}x{labels.shape[0]}")
 

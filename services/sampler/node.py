@@ -147,7 +147,7 @@ class SamplerNode(Node):
         before = self._redraw(labels.stamp)
         try:
             with self.timings.stage("select"):
-                selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera)
+                selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera, labels.confidence)
         except SamplerError as e:
             self._drop(e.reason, labels.stamp, str(e))
             return
@@ -160,6 +160,7 @@ class SamplerNode(Node):
                 panels = figure3(labels.data, labels.classes, selection.U, selection.pixels)
             self.bus.publish(SAMPLER_DEBUG, RgbImage(header=header.model_copy(update={"frame_id": "camera"}), data=panels))
         self.counters["refused.crossing_hazard"] += selection.crossing_hazard
+        self.counters["ignored.doubtful_pixels"] += selection.doubtful
         if selection.empty:
             self.counters["empty_candidates"] += 1
             self.log.debug("no candidates at %.3f: %s", labels.stamp, selection.reason)

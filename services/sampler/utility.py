@@ -47,6 +47,8 @@ class RoleTable:
     hazard: np.ndarray  # (256,) bool, ids of ``hazards`` (services.sampler.approach, .hazards)
     unknown: tuple[str, ...]  # names in the table with no configured role
     n_classes: int
+    draws_goals: np.ndarray  # (256,) uint8, 1 for traversable and object-of-interest ids
+    ignored_id: int | None  # an id with no part in U (stands for a doubtful pixel), None if there is none
 
     @cached_property
     def single_c_a(self) -> float | None:
@@ -85,8 +87,13 @@ def role_table(classes: list[str] | tuple[str, ...], config: SamplerConfig) -> R
     code = np.where(traversable > 0, np.float32(-1.0), base)
     hazard = np.zeros(LABEL_IDS, bool)
     hazard[[i for i, name in enumerate(classes) if name in config.hazards]] = True
+    draws_goals = traversable.copy()
+    draws_goals[list(interest)] = 1
+    obstacle = np.zeros(LABEL_IDS, bool)
+    obstacle[[i for ids, _ in obstacles for i in ids]] = True
+    ignored = np.flatnonzero((draws_goals == 0) & (base == 0) & ~obstacle & ~hazard)
     return RoleTable(traversable, c_a, base, code, tuple(interest), obstacles, hazard, tuple(dict.fromkeys(unknown)),
-                     len(classes))
+                     len(classes), draws_goals, int(ignored[0]) if len(ignored) else None)
 
 
 def valid_depth(depth: np.ndarray, z_min: float, z_max: float) -> np.ndarray:

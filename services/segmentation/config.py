@@ -17,7 +17,7 @@ class SegmentationConfig(ServiceSettings):
     device: Literal["auto", "cpu", "cuda"] = "auto"
     backend: Literal["auto", "eager", "onnx"] = "auto"  # auto: ONNX Runtime on the CPU when it agrees
     threads: int = Field(2, ge=0)  # inference threads (0: the runtime's default)
-    confidence: bool = False  # publish the chosen class's probability with the labels
+    confidence: bool = True  # publish the chosen class's probability with the labels (the sampler's min_confidence)
     # A frame this dark or bright on average (8-bit levels) with almost no contrast says nothing: dropped.
     blank_level: float = Field(3.0, ge=0, le=127)
     blank_contrast: float = Field(2.0, ge=0)

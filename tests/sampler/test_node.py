@@ -61,14 +61,15 @@ class Rig:
         self.driver.publish(topic, msg)
         self.hub.drain()
 
-    def frame(self, stamp, labels=None, depth=None, classes=CLASSES, odom=True, camera=True):
+    def frame(self, stamp, labels=None, depth=None, classes=CLASSES, odom=True, camera=True, confidence=None):
         labels = halves() if labels is None else labels
         depth = np.full(labels.shape, 5.0, np.float32) if depth is None else depth
         if camera:
             self.send(CAMERA_INFO, CAMERA)
         if odom:
             self.send(ODOM, Odometry(header=Header(stamp=stamp), pose=POSE))
-        self.send(LABELS, LabelImage(header=Header(stamp=stamp, frame_id="camera"), data=labels, classes=list(classes)))
+        self.send(LABELS, LabelImage(header=Header(stamp=stamp, frame_id="camera"), data=labels, classes=list(classes),
+                                     confidence=confidence))
         self.send(DEPTH, DepthImage(header=Header(stamp=stamp, frame_id="camera"), data=depth))
 
     def configure(self, values, service="sampler"):
@@ -108,6 +109,15 @@ def test_mud_in_view_is_published_as_world_points_one_per_cell():
     assert len(np.unique(cells, axis=0)) == len(cells)
     rig.frame(3.0, labels=np.full((H, W), CLASS_ID["mud"], np.uint8))  # nothing to sample, mud still reported
     assert rig.candidates[-1].reason and [m.header.stamp for m in rig.hazards] == [2.0, 3.0]
+
+
+def test_the_labels_confidence_keeps_doubtful_pixels_from_becoming_goals():
+    rig = Rig(baseline_value=0.0, m=6)
+    confidence = np.ones((H, W), np.float32)
+    confidence[:, : W // 4] = 0.3  # half the ground half is doubtful
+    rig.frame(1.0, confidence=confidence)
+    assert (rig.candidates[-1].pixels[:, 0] >= W // 4).all()
+    assert rig.counters["ignored.doubtful_pixels"] == H * W // 4
 
 
 def test_pairs_by_stamp_in_any_order_and_waits_for_a_late_pose():

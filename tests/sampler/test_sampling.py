@@ -8,7 +8,7 @@ from pydantic import ValidationError
 from scipy.stats import chisquare
 
 from services.sampler.config import SamplerConfig
-from services.sampler.core import Sampler, UtilityNotFinite, probability, sample_indices
+from services.sampler.core import FrameMismatch, Sampler, UtilityNotFinite, probability, sample_indices
 
 from .conftest import camera_for, labels_of
 
@@ -87,6 +87,32 @@ def test_a_utility_that_is_not_finite_is_a_dropped_frame_not_a_crash():
         Sampler(SamplerConfig(m=8, seed=1)).select(labels, depth, _classes(), camera)
     with pytest.raises(ValidationError, match="depth_max"):
         camera_for(labels, depth_max=np.inf)
+
+
+def test_doubtful_traversable_and_interest_pixels_draw_no_goal_and_attract_none():
+    """The network's doubtful pixels (at class edges, far off) are ignored; obstacles keep their pull."""
+    labels = labels_of(["ground ground ground sign rock"] * 4)
+    depth = np.full(labels.shape, 4.0, np.float32)
+    confidence = np.ones(labels.shape, np.float32)
+    confidence[:, 1], confidence[0, 0], confidence[:, 3], confidence[:, 4] = 0.5, np.nan, 0.2, 0.1
+    sampler = Sampler(SamplerConfig(m=1000, replace=True, seed=2))
+    gated = sampler.select(labels, depth, _classes(), camera_for(labels), confidence)
+    assert set(map(tuple, gated.pixels.tolist())) <= {(0, v) for v in range(1, 4)} | {(2, v) for v in range(4)}
+    assert gated.doubtful == 4 + 1 + 4  # column 1, the NaN, the sign; the rock is an obstacle
+    certain = sampler.select(labels, depth, _classes(), camera_for(labels))
+    assert certain.doubtful == 0 and (certain.U[:, 1] > 0).all()
+    # the sign's pull is gone with it; the rock's push stays (c_b of eq. 1)
+    plain = labels_of(["none none ground grass rock"] + ["ground none ground grass rock"] * 3)
+    np.testing.assert_allclose(gated.U[:, 2], sampler.select(plain, depth, _classes(), camera_for(plain)).U[:, 2])
+    off = Sampler(SamplerConfig(m=8, min_confidence=0.0)).select(labels, depth, _classes(), camera_for(labels), confidence)
+    assert off.doubtful == 0 and off.U[1, 1] > 0
+
+
+def test_a_confidence_image_of_another_size_is_a_dropped_frame():
+    labels = labels_of(["ground ground"] * 2)
+    with pytest.raises(FrameMismatch, match="confidence"):
+        Sampler(SamplerConfig()).select(labels, np.ones((2, 2), np.float32), _classes(), camera_for(labels),
+                                        np.ones((2, 3), np.float32))
 
 
 def test_same_seed_same_pixels_and_uniform_mode():

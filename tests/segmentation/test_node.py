@@ -46,15 +46,17 @@ def test_labels_carry_the_rgb_frames_stamp_and_sequence_number(rig, frames):
     rig.send(RGB, rgb_message(rgb.data, 12.5, 41))
     (out,) = rig.labels
     assert (out.stamp, out.header.seq, out.header.frame_id) == (12.5, 41, "camera")
-    assert out.classes == list(CLASSES) and out.confidence is None
+    assert out.classes == list(CLASSES)
     assert pixel_accuracy(out.data, truth.data) > 0.9
 
 
-def test_confidence_is_published_when_asked(frames):
-    rig = Rig(mode="model", backend="eager", threads=1, confidence=True)
+def test_confidence_is_published_unless_turned_off(rig, frames):
     rig.send(RGB, rgb_message(frames[1][0].data, 1.0, 0))
     conf = rig.labels[0].confidence
     assert conf.shape == frames[1][0].data.shape[:2] and conf.dtype == np.float32 and 0 < conf.min() <= conf.max() <= 1
+    quiet = Rig(mode="model", backend="eager", threads=1, confidence=False)
+    quiet.send(RGB, rgb_message(frames[1][0].data, 1.0, 0))
+    assert quiet.labels[0].confidence is None
 
 
 def test_a_frame_that_arrives_while_one_waits_replaces_it(rig, frames):
@@ -112,11 +114,11 @@ def test_a_config_update_that_only_a_restart_applies_is_counted_and_the_rest_app
     from schemas import ConfigUpdate
     from schemas.keys import CONFIG
 
-    rig.driver.publish(CONFIG, ConfigUpdate(service="segmentation", values={"confidence": True}), service="segmentation")
+    rig.driver.publish(CONFIG, ConfigUpdate(service="segmentation", values={"confidence": False}), service="segmentation")
     rig.hub.drain()
     assert rig.node.counters["config_needs_restart"] == 0
     rig.send(RGB, rgb_message(frames[0][0].data, 1.0, 0))
-    assert rig.labels[-1].confidence is not None  # applied at once
+    assert rig.labels[-1].confidence is None  # applied at once
     rig.driver.publish(CONFIG, ConfigUpdate(service="segmentation", values={"backend": "onnx"}), service="segmentation")
     rig.hub.drain()
     assert rig.node.counters["config_needs_restart"] == 1 and rig.node.segmenter.name == "eager"
