@@ -47,10 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     zenoh_log = ZenohLog()
     stop = StopRequest("router")  # before the session: a stop while it opens is a stop, not a kill
     try:
-        # No shared memory: relaying a peer's buffer to a client it maps the peer's whole pool (tens of MB
-        # in its RSS), and the client behind it gets a copy anyway.
-        settings = ZenohSettings(mode="router", config_file=args.config, listen=listen_endpoints(args),
-                                 shared_memory=False)
+        settings = ZenohSettings(mode="router", config_file=args.config, listen=listen_endpoints(args))
         access_control = json.loads(zenoh_config(settings).get_json("access_control/enabled"))
         zenoh_log.start(access_control)
         session = open_session(settings)
