@@ -172,8 +172,9 @@ class Sampler:
 
     def utility_map(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo) -> np.ndarray:
         check_frame(labels, depth, camera)
-        table = self.table(classes)
-        z_range = depth_range(self.config, camera)
+        return self._utility(labels, depth, self.table(classes), depth_range(self.config, camera))
+
+    def _utility(self, labels: np.ndarray, depth: np.ndarray, table: RoleTable, z_range) -> np.ndarray:
         if self.config.mode == "uniform":
             return uniform(labels, depth, table, z_range)
         return utility(labels, depth, table, self.config, z_range)
@@ -183,7 +184,7 @@ class Sampler:
         check_frame(labels, depth, camera, confidence)
         table, z_range = self.table(classes), depth_range(self.config, camera)
         certain, doubtful = without_doubtful(labels, confidence, table, self.config.min_confidence)
-        U = self.utility_map(certain, depth, classes, camera)
+        U = self._utility(certain, depth, table, z_range)
         rows = row_sums(U)
         if not np.isfinite(rows).all():
             raise UtilityNotFinite("the utility is not finite (infinite depths inside the camera's depth range?)")

@@ -90,7 +90,7 @@ def test_a_utility_that_is_not_finite_is_a_dropped_frame_not_a_crash():
 
 
 def test_doubtful_traversable_and_interest_pixels_draw_no_goal_and_attract_none():
-    """The network's doubtful pixels (at class edges, far off) are ignored; obstacles keep their pull."""
+    """The network's doubtful pixels (at class edges, far off) are ignored; obstacles keep their push."""
     labels = labels_of(["ground ground ground sign rock"] * 4)
     depth = np.full(labels.shape, 4.0, np.float32)
     confidence = np.ones(labels.shape, np.float32)
