@@ -15,7 +15,8 @@ from sge.node import Node
 from sge.settings import ServiceSettings
 
 SGE_PLANNERS = ("sge", "sge_uniform")
-ALL_PLANNERS = (*SGE_PLANNERS, "frontier")
+GEOMETRIC_PLANNERS = ("frontier", "nbv")  # baselines: the frontier service, by its strategy
+ALL_PLANNERS = (*SGE_PLANNERS, *GEOMETRIC_PLANNERS)
 
 
 def _load(ref: str) -> type:
@@ -76,9 +77,9 @@ SERVICES: dict[str, ServiceSpec] = {
                  keeps_state=True, stepped=DETERMINISTIC_SOLVER),
         _service("supervisor", "services.supervisor", "SupervisorConfig", "SupervisorNode", planners=SGE_PLANNERS,
                  keeps_state=True),
-        # The frontier baseline replaces sampler..supervisor.
+        # The geometric baselines replace sampler..supervisor.
         _service("frontier", "services.frontier", "FrontierConfig", "FrontierNode", profile="baseline",
-                 planners=("frontier",)),
+                 planners=GEOMETRIC_PLANNERS),
     )  # fmt: skip
 }
 

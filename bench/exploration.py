@@ -1,6 +1,6 @@
 """``sge bench exploration``: the paper's tables, side by side with baselines.
 
-Table I: every world x seeds x {sge, sge_uniform, frontier}; Table II: ablations on campus;
+Table I: every world x seeds x {sge, sge_uniform, frontier, nbv}; Table II: ablations on campus;
 Table III: forest_trail with a 1200 s budget, trail share of the path. Mean ± std over seeds.
 ``--transport memory`` (the default) runs each mission in one process on the in-memory bus with
 virtual time; ``--transport zenoh`` runs it as ``sge run`` does, every service its own process,
@@ -23,9 +23,9 @@ from app.mission.report import COVERAGE_MARKS
 from app.preflight import natural
 
 WORLDS = ("campus", "forest_trail", "mine", "indoor")
-TABLE1_PLANNERS = ("sge", "sge_uniform", "frontier")
+TABLE1_PLANNERS = ("sge", "sge_uniform", "frontier", "nbv")
 TABLE2 = ((), ("no_taboo",), ("no_relocation",), ("no_ca",), ("no_cb",), ("no_cd",))
-TABLE3 = (("sge", ("trail_interest",)), ("sge", ()), ("frontier", ()))
+TABLE3 = (("sge", ("trail_interest",)), ("sge", ()), ("frontier", ()), ("nbv", ()))
 MARKS = " / ".join(f"{m} %" for m in COVERAGE_MARKS)
 
 
@@ -205,7 +205,7 @@ def tables_markdown(results: list[dict], command: str) -> str:
     lines += ["", "### Table III analogue — forest_trail, 1200 s budget", "",
               "| planner | labels | n | volume (m³) | distance (m) | on trail (%) |", "|---|---|---|---|---|---|"]
     for (world, planner, labels), rows in sorted(groups.items()):
-        if world == "forest_trail" and planner in ("sge", "sge+trail_interest", "frontier"):
+        if world == "forest_trail" and planner in {"+".join([p, *a]) for p, a in TABLE3}:
             trail = np.array([100 * r["class_share"].get("trail", 0.0) for r in rows])
             lines.append(f"| {planner} | {labels} | {len(rows)} | {_stat(rows, 'explored_volume')} | "
                          f"{_stat(rows, 'distance')} | {trail.mean():.1f} ± {trail.std():.1f} |")

@@ -21,7 +21,7 @@ from app.mission.latency import LatencyProbe
 from app.mission.live import ProgressView
 from app.mission.monitor import Monitor
 from app.mission.report import write_results
-from app.mission.variants import ABLATIONS, run_values
+from app.mission.variants import ABLATIONS, PLANNERS, run_values
 from app.services import EXTRAS, SERVICES, mission_services
 from sge.bus.session import ZenohBus
 from sge.runtime import StopRequest
@@ -56,7 +56,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p = preflight.Parser(prog="sge run", description="run a full SGE exploration mission in the simulator")
     p.add_argument("--world", default="campus", help="generator name (campus, forest_trail, mine, indoor, box) or a mesh file")
     p.add_argument("--seed", type=preflight.natural, default=0)
-    p.add_argument("--planner", choices=["sge", "sge_uniform", "frontier"], default="sge")
+    p.add_argument("--planner", choices=list(PLANNERS), default="sge")
     p.add_argument("--ablation", action="append", default=[], choices=sorted(ABLATIONS))
     p.add_argument("--budget", type=preflight.positive, default=1800.0, help="sim seconds before the mission is stopped")
     p.add_argument("--rtf", type=preflight.positive, default=4.0, help="the simulator's real-time factor (lock-stepped: at most this)")

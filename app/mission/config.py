@@ -5,7 +5,7 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
-Planner = Literal["sge", "sge_uniform", "frontier"]
+Planner = Literal["sge", "sge_uniform", "frontier", "nbv"]
 Profile = Literal["full", "fast", "vlp16"]
 Ablation = Literal["no_taboo", "no_relocation", "no_ca", "no_cb", "no_cd", "trail_interest"]
 

@@ -15,6 +15,7 @@ PLANNERS: dict[str, dict[str, dict]] = {
     "sge": {},
     "sge_uniform": {"sampler": {"mode": "uniform"}},
     "frontier": {"sim_bridge": {"camera_enabled": False}},  # LiDAR alone: skip rendering frames
+    "nbv": {"sim_bridge": {"camera_enabled": False}, "frontier": {"strategy": "next_best_view"}},
 }
 
 ABLATIONS: dict[str, dict[str, dict]] = {

@@ -5,3 +5,6 @@ zenoh:
   mode: peer
   listen: [tcp/127.0.0.1:0]
   connect: [tcp/127.0.0.1:7447]
+# nearest: the nearest frontier (explore_lite); next_best_view: the view that sees most unseen volume
+# for its travel (NBVP, TARE's local planner; `sge run --planner nbv`)
+strategy: nearest

@@ -19,6 +19,11 @@ def frontier_mask(state: np.ndarray) -> np.ndarray:
     return (state == FREE) & near_unknown
 
 
+def inflation_cells(cfg: FrontierConfig, cell: float) -> int:
+    """Cells of inflation: those whose centres lie within ``robot_radius`` of an obstacle cell's centre."""
+    return round(cfg.robot_radius / cell)
+
+
 def passable(state: np.ndarray, inflate_cells: int) -> np.ndarray:
     occupied = (state == OCCUPIED).astype(np.uint8)
     if inflate_cells > 0:
@@ -39,7 +44,7 @@ def nearest_frontier(costmap: Costmap, start: np.ndarray, blacklist: list[np.nda
         lo = costmap.index(centre - cfg.blacklist_radius)
         hi = costmap.index(centre + cfg.blacklist_radius) + 1
         frontiers[max(lo[0], 0) : hi[0], max(lo[1], 0) : hi[1]] = False
-    ok = passable(state, int(np.ceil(cfg.robot_radius / costmap.cell)))
+    ok = passable(state, inflation_cells(cfg, costmap.cell))
     frontiers &= ok  # a goal the robot can stand on, clear of obstacles
     near = costmap.index(start)
     r = int(np.ceil(cfg.min_goal_distance / costmap.cell))
@@ -47,13 +52,22 @@ def nearest_frontier(costmap: Costmap, start: np.ndarray, blacklist: list[np.nda
     return _wavefront(costmap, ok | frontiers, frontiers, near)
 
 
-def _wavefront(costmap: Costmap, ok: np.ndarray, frontiers: np.ndarray, start: np.ndarray):
-    """Breadth-first search as repeated 4-connected dilation inside the known part of the grid."""
+def known_window(costmap: Costmap, start: np.ndarray):
+    """Index bounds (lo, hi) of the known part of the grid and the start, with a margin; None when nothing is known."""
     known = np.argwhere(costmap.state != UNKNOWN)
     if len(known) == 0:
         return None
     lo = np.maximum(np.minimum(known.min(axis=0), start) - 2, 0)
     hi = np.minimum(np.maximum(known.max(axis=0), start) + 3, costmap.size)
+    return lo, hi
+
+
+def _wavefront(costmap: Costmap, ok: np.ndarray, frontiers: np.ndarray, start: np.ndarray):
+    """Breadth-first search as repeated 4-connected dilation inside the known part of the grid."""
+    window = known_window(costmap, start)
+    if window is None:
+        return None
+    lo, hi = window
     ok = ok[lo[0] : hi[0], lo[1] : hi[1]].astype(np.uint8)
     targets = frontiers[lo[0] : hi[0], lo[1] : hi[1]]
     reached = np.zeros_like(ok)

@@ -24,12 +24,14 @@ def test_volume_at_takes_the_last_sample_at_or_before_each_time_and_keeps_the_fi
 def test_tables_name_every_group_with_mean_std_and_n(tmp_path: Path):
     rows = [row("campus", "sge", 0, 1000.0, 500.0), row("campus", "sge", 1, 1200.0, 700.0),
             row("campus", "sge", 0, 2000.0, 500.0, budget=3600.0),
-            row("campus", "sge+no_taboo", 0, 900.0, 400.0), row("forest_trail", "sge+trail_interest", 0, 800.0, 300.0)]
+            row("campus", "sge+no_taboo", 0, 900.0, 400.0), row("forest_trail", "sge+trail_interest", 0, 800.0, 300.0),
+            row("forest_trail", "nbv", 0, 600.0, 300.0)]
     md = tables_markdown(rows, "sge bench exploration --seeds 2")
     assert "| campus | sge | oracle | 1500 | memory | 2 | 1100 ± 100 | 600 ± 100 | 11.0 ± 1.0 |" in md  # a row per budget
     assert "| campus | sge | oracle | 3600 | memory | 1 | 2000 ± 0 |" in md
     assert "| sge+no_taboo | 1 | 900 ± 0 | 400 ± 0 |" in md
     assert "| sge+trail_interest | oracle | 1 | 800 ± 0 | 0 ± 0 | 50.0 ± 0.0 |" in md
+    assert "| nbv | oracle | 1 | 600 ± 0 |" in md  # the next-best-view baseline in Table III too
     zenoh = tables_markdown(rows + [{**row("campus", "sge", 0, 1300.0, 650.0), "transport": "zenoh"}], "")
     assert "| campus | sge | oracle | 1500 | zenoh | 1 | 1300 ± 0 | 650 ± 0 |" in zenoh  # a row per transport
     assert "| campus | sge | oracle | 1500 | memory | 2 | 1100 ± 100 |" in zenoh
@@ -57,7 +59,7 @@ def test_a_job_and_the_result_of_its_mission_share_one_key(tmp_path: Path):
         mission = MissionConfig(**job)
         result = {"world": mission.world, "planner": mission.label, "seed": mission.seed, "budget_s": job["budget_s"]}
         assert _job_key(job) == _key(result)
-    assert len({_job_key(j) for j in jobs}) == len(jobs) == 3 + 5  # three planners, five ablations
+    assert len({_job_key(j) for j in jobs}) == len(jobs) == 4 + 5  # four planners, five ablations
     over_zenoh = jobs_for(["I"], ["campus"], 1, 1500.0, tmp_path, transport="zenoh")
     assert {_job_key(j)[-2] for j in over_zenoh} == {"zenoh"} and not {_job_key(j) for j in over_zenoh} & {_job_key(j) for j in jobs}
     assert all(j["results_dir"].endswith("-zenoh") for j in over_zenoh)

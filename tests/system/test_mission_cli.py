@@ -66,6 +66,10 @@ def test_a_lockstepped_mission_has_the_simulator_wait_for_every_other_service(tm
     assert "lockstep" not in free["sim_bridge"] and "solution_limit" not in free["planner"]
     frontier = configs(lockstep="exact", planner="frontier")
     assert frontier["sim_bridge"]["lockstep"]["services"] == ["odometry", "frontier"]
+    assert frontier["frontier"].get("strategy", "nearest") == "nearest"
+    nbv = configs(lockstep="exact", planner="nbv")  # the same service, by its strategy
+    assert nbv["sim_bridge"]["lockstep"]["services"] == ["odometry", "frontier"]
+    assert nbv["frontier"]["strategy"] == "next_best_view" and nbv["sim_bridge"]["camera_enabled"] is False
 
 
 def test_remote_services_are_not_started_here_and_a_router_config_adds_its_endpoints(tmp_path):
