@@ -1,12 +1,12 @@
 """A 3-D voxel map of what the LiDAR has seen, and the unseen volume a scan from a viewpoint would see.
 
 Voxels are ``voxel_size`` cubes over the costmap's square, ``voxel_layers`` of them in z around the
-first sensor height. A return marks its voxel occupied and the voxels on its ray free; everything else is unknown.
-A view is cast as the LiDAR's fan (``view_rays`` azimuths × ``view_elevations`` within its vertical
-field of view) out to ``max_range``: each ray stops at an occupied voxel and counts the unknown ones it
-passes between the ground's voxel and ``view_height`` over the view's ground (what lies below the
-ground or in the sky no scan maps), each with the volume its sample stands for. Unknown voxels a scan had in plain sight within
-``sure_range`` and left unknown (open sky, where no ray returns) are unseeable: no scan will map them.
+first sensor height. A return occupies its voxel and frees those on its ray; the rest are unknown. A
+view is cast as the LiDAR's fan (``view_rays`` azimuths × ``view_elevations`` over its vertical field
+of view) out to ``max_range``: each ray stops at an occupied voxel and counts the unknown ones it passes
+between the ground's voxel and ``view_height`` over the view's ground (what lies under the ground or in
+the sky no scan maps), each with the volume its sample stands for. Unknown voxels a scan had in plain
+sight within ``sure_range`` and left unknown (open sky, where no ray returns) are unseeable.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from services.frontier.config import FrontierConfig
+from services.frontier.grid import FREE, OCCUPIED, UNKNOWN
 
-UNKNOWN, FREE, OCCUPIED = 0, 1, 2
 _CHUNK = 64  # viewpoints cast at once
 
 
@@ -98,7 +98,7 @@ class VoxelMap:
             at = ijk[:, 2] == k
             a, b = lo[at], hi[at]
             out[at] = total[b[:, 0], b[:, 1]] - total[a[:, 0], b[:, 1]] - total[b[:, 0], a[:, 1]] + total[a[:, 0], a[:, 1]]
-        return np.minimum(out * self.voxel**3, self._fan.volume.sum() * self.cfg.view_rays * self.cfg.view_elevations)
+        return np.minimum(out * self.voxel**3, self._fan.most)
 
 
 class _Fan:
@@ -119,3 +119,4 @@ class _Fan:
         counted = (self.offsets[..., 2] >= low) & (self.offsets[..., 2] < high)
         self.volume = np.where(counted, self.radii**2 * voxel * solid_angle, 0.0)  # r² dr dΩ, per sample
         self.band = (int(np.floor(low / voxel)), int(np.ceil(high / voxel)) + 1)  # in layers from the sensor's
+        self.most = float(self.volume.sum())  # the gain of a view of unknown space only

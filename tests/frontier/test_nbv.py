@@ -4,9 +4,9 @@ unseen volume a view would see, and the choice of the view."""
 import numpy as np
 
 from services.frontier.config import FrontierConfig
-from services.frontier.grid import FREE, Costmap
+from services.frontier.grid import FREE, OCCUPIED, UNKNOWN, Costmap
 from services.frontier.nbv import Routes, next_best_view
-from services.frontier.voxels import OCCUPIED, UNKNOWN, VoxelMap
+from services.frontier.voxels import VoxelMap
 
 CFG = FrontierConfig(strategy="next_best_view", extent=120.0)
 SENSOR = np.array([0.0, 0.0, CFG.sensor_height])
@@ -18,7 +18,7 @@ def _maps(unknown_beyond_y: float | None = None) -> tuple[Costmap, VoxelMap]:
     costmap.state[:] = FREE
     costmap.zmin[:] = 0.0
     voxels = VoxelMap(SENSOR, CFG)
-    voxels.state[:] = 1  # free
+    voxels.state[:] = FREE
     if unknown_beyond_y is not None:
         j = voxels.index(np.array([0.0, unknown_beyond_y, 0.0]))[1]
         voxels.state[:, j:, :] = UNKNOWN
@@ -42,7 +42,7 @@ def test_a_return_occupies_its_voxel_and_frees_the_way_to_it():
     wall = np.array([[6.0, 0.2, 1.0]])
     voxels.update(wall, SENSOR)
     assert voxels.state[tuple(voxels.index(wall[0]))] == OCCUPIED
-    assert voxels.state[tuple(voxels.index(np.array([3.0, 0.1, 0.875])))] == 1  # on the ray: free
+    assert voxels.state[tuple(voxels.index(np.array([3.0, 0.1, 0.875])))] == FREE  # on the ray
     assert voxels.state[tuple(voxels.index(np.array([3.0, 3.0, 0.875])))] == UNKNOWN  # off it
     voxels.update(np.array([[np.nan, 0.0, 0.0], [500.0, 0.0, 0.0]]), SENSOR)  # NaN and beyond range: nothing
     assert (voxels.state == OCCUPIED).sum() == 1
@@ -53,7 +53,7 @@ def test_a_view_counts_the_unknown_it_sees_between_the_ground_and_its_height_and
     everything = voxels.gain(SENSOR[None])[0]
     assert everything > 100.0
     assert voxels.unseen_near(SENSOR[None])[0] >= everything  # the cheap bound holds
-    voxels.state[:] = 1
+    voxels.state[:] = FREE
     assert voxels.gain(SENSOR[None])[0] == 0.0  # nothing left to see
     voxels.state[:] = UNKNOWN
     ijk = np.stack(np.meshgrid(*[np.arange(n) for n in voxels.state.shape], indexing="ij"), -1)
@@ -62,7 +62,7 @@ def test_a_view_counts_the_unknown_it_sees_between_the_ground_and_its_height_and
     voxels.state[(ring > 4.0) & (ring < 4.6)] = OCCUPIED  # a round wall 4 m out
     walled = voxels.gain(SENSOR[None])[0]
     assert 0 < walled < 0.2 * everything  # what lies beyond the wall is out of sight
-    voxels.state[centres[..., 2] < 3.5] = 1
+    voxels.state[centres[..., 2] < 3.5] = FREE
     assert voxels.gain(SENSOR[None])[0] == 0.0  # unknown only above view_height: not counted
     voxels.state[:] = UNKNOWN
     voxels.unseeable[:] = True
