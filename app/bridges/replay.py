@@ -35,6 +35,9 @@ from sim_bridge.ros2.bags import BagError, read_bag
 from sim_bridge.ros2.config import Ros2Config
 
 START_WAIT_S = 30.0  # for --wait-for: how long the services may take to come up
+LINK_WAIT_S = 5.0  # for the first peer or router
+DECLARATIONS_S = 0.5  # after the first link, for the subscribers' declarations to arrive
+CLOSE_GRACE_S = 1.0  # after the last message, before the session closes
 REORDER_WINDOW_S = 1.0  # longer than any message takes from its publisher to the recorder
 
 
@@ -136,6 +139,7 @@ def main(argv: list[str]) -> int:
     report, sent, left_out, stepper = Report(), 0, 0, None
     paced, clocks = Span(), Span()  # the pacing times replayed; the simulator's clock
     try:
+        await_link(bus)
         if not wait_for(bus, [*args.wait_for, *args.lockstep]):
             return 2
         stepper = Stepper(bus, args.lockstep, PUBLISHERS) if args.lockstep else None
@@ -162,7 +166,7 @@ def main(argv: list[str]) -> int:
         print(f"sge replay: {e}", file=sys.stderr)
         return 2
     finally:
-        time.sleep(0.2)  # let the last control messages leave before the session closes
+        time.sleep(CLOSE_GRACE_S)  # let the last control messages leave before the session closes
         bus.close()
     gaps, wall = report.counts.pop("gap", 0), time.monotonic() - started
     problems = sum(report.counts.values())
@@ -176,6 +180,19 @@ def main(argv: list[str]) -> int:
              f"{sum(stepper.lost.values())} messages unanswered" if stepper else ""),
           file=sys.stderr)
     return 0 if sent else 1
+
+
+def await_link(bus) -> None:
+    """Wait a little for the first peer or router, then for its subscriptions to arrive: a message
+    published before a subscriber's declaration reaches this session goes nowhere. With nobody there
+    the replay goes on (whoever joins later gets what is published from then on)."""
+    end = time.monotonic() + LINK_WAIT_S
+    while not bus.linked():
+        if time.monotonic() > end:
+            print(f"sge replay: no peer or router after {LINK_WAIT_S:.0f} s; replaying anyway", file=sys.stderr)
+            return
+        time.sleep(0.05)
+    time.sleep(DECLARATIONS_S)
 
 
 def wait_for(bus, services: list[str]) -> bool:
