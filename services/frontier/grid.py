@@ -13,6 +13,14 @@ import numpy as np
 UNKNOWN, FREE, OCCUPIED = 0, 1, 2
 
 
+def along_rays(origin: np.ndarray, ends: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``step`` (or closer) from ``origin`` towards each of ``ends``, the end left out: the
+    fractions of the way (k) and the points (n × k × dims)."""
+    steps = int(np.ceil(np.max(np.linalg.norm(ends - origin, axis=1)) / step))
+    t = np.linspace(0.0, 1.0, max(steps, 2), endpoint=False)
+    return t, origin + t[None, :, None] * (ends - origin)[:, None, :]
+
+
 class Costmap:
     def __init__(self, centre_xy: np.ndarray, extent: float, cell: float):
         self.cell = cell
@@ -53,9 +61,7 @@ class Costmap:
     def _trace_free(self, sensor: np.ndarray, ends: np.ndarray) -> None:
         if len(ends) == 0:
             return
-        steps = int(np.ceil(np.max(np.linalg.norm(ends[:, :2] - sensor[:2], axis=1)) / (0.5 * self.cell)))
-        t = np.linspace(0.0, 1.0, max(steps, 2), endpoint=False)
-        pts = sensor[None, None, :2] + t[None, :, None] * (ends[:, None, :2] - sensor[None, None, :2])
+        _, pts = along_rays(sensor[:2], ends[:, :2], 0.5 * self.cell)
         ij = self.index(pts.reshape(-1, 2))
         ij = ij[self.inside(ij)]
         unknown = self.state[ij[:, 0], ij[:, 1]] == UNKNOWN

@@ -80,9 +80,10 @@ def next_best_view(costmap: Costmap, voxels: VoxelMap, start: np.ndarray, blackl
     sensors = view_sensors(costmap, cells + lo, start[2], cfg)
     unseen = voxels.unseen_near(sensors)
     discount = np.exp(-cfg.distance_weight * routes.distance[cells[:, 0], cells[:, 1]])
+    bound = unseen * discount
     keep = np.flatnonzero(unseen >= cfg.min_gain)
-    keep = keep[np.argsort(-(unseen * discount)[keep], kind="stable")]
-    cells, sensors, discount, bound = cells[keep], sensors[keep], discount[keep], (unseen * discount)[keep]
+    keep = keep[np.argsort(-bound[keep], kind="stable")]
+    cells, sensors, discount, bound = cells[keep], sensors[keep], discount[keep], bound[keep]
     best, best_score = None, 0.0
     for first in range(0, len(cells), _CHUNK):
         if bound[first] <= best_score:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.frontier.config import FrontierConfig
-from services.frontier.grid import FREE, OCCUPIED, UNKNOWN
+from services.frontier.grid import FREE, OCCUPIED, UNKNOWN, along_rays
 
 _CHUNK = 64  # viewpoints cast at once
 
@@ -48,9 +48,7 @@ class VoxelMap:
         ends, length = xyz[:: self.cfg.ray_stride], dist[:: self.cfg.ray_stride]
         if len(ends) == 0:
             return
-        steps = int(np.ceil(length.max() / (0.5 * self.voxel)))
-        t = np.linspace(0.0, 1.0, max(steps, 2), endpoint=False)
-        pts = sensor + t[None, :, None] * (ends - sensor)[:, None, :]
+        t, pts = along_rays(sensor, ends, 0.5 * self.voxel)
         short = (t[None, :] * length[:, None]) < length[:, None] - self.voxel  # stop a voxel short of the hit
         ijk = self.index(pts[short])
         ijk = ijk[self.inside(ijk)]
