@@ -23,6 +23,7 @@ NEAR_COST = 4.0  # extra cost per metre at the vehicle's radius, falling to 0 at
 FREED_COST = 1 + 2 * NEAR_COST  # a lethal cell a robot inside it may drive out over
 HAZARD_ESCAPE_M = 6.0  # a robot standing in a hazard may drive this far over hazard cells to leave it
 ESCAPE_REACH_CELLS = 50  # fewer reachable cells than this (about 3 m²): the robot is boxed in
+OFF_WINDOW_GAP_WEIGHT = 2.0  # towards a goal off the window: a metre nearer it is worth two of path
 
 
 @dataclass
@@ -209,9 +210,10 @@ class HeightGrid:
         graph = sp.csr_matrix((weights, self._indices, self._indptr), shape=(self.n**2, self.n**2))
         s_flat = int(start[0] * self.n + start[1])
         goal_xy = np.asarray(goal_xy, float)
-        if not self.inside(self.to_index(goal_xy)):  # towards it: least path cost plus the rest straight
+        if not self.inside(self.to_index(goal_xy)):  # towards it: least path cost plus twice the rest straight
+            # (counted once, the rest makes the start cell as good as any cell straight ahead: the robot stayed)
             pred, reachable, dist, gap = self._search(graph, s_flat, goal_xy, np.inf)
-            k = int(np.argmin(dist * self.cell + gap))
+            k = int(np.argmin(dist * self.cell + OFF_WINDOW_GAP_WEIGHT * gap))
             return self._walk_back(pred, s_flat, int(reachable[k]), float(gap[k])), len(reachable)
         # a disc of 2.5 × the straight distance first (most goals), the whole window if that fails
         straight = np.linalg.norm(goal_xy - np.asarray(start_xy, float)) / self.cell

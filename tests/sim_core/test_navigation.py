@@ -164,3 +164,13 @@ def test_a_robot_boxed_in_by_a_slope_the_height_test_calls_obstacles_plans_out_o
     # a 1 m wall round the same patch stays an obstacle: no way out
     walled = _grid_with(lambda x, y: np.where(np.abs(np.hypot(x, y) - 2.0) < 0.2, 1.0, 0.0))
     assert walled.plan((0.0, 0.0), (6.0, 0.0), 0.75) is None
+
+
+def test_a_goal_off_the_window_is_driven_towards_not_waited_for():
+    flat = _grid_with(lambda x, y: np.zeros_like(x))  # a 20 m window of flat ground round the robot
+    path = flat.plan((0.0, 0.0), (30.0, 5.0), 0.75)  # 30 m off: beyond the window's edge
+    assert path is not None and len(path.cells) > 1
+    end = path.xy[-1]
+    gap = np.hypot(*(end - (30.0, 5.0)))
+    assert gap < np.hypot(30.0, 5.0) - 8.0  # most of the way to the window's edge, 10 m out
+    assert abs(path.target_gap - gap) < 0.2
