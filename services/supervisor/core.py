@@ -61,7 +61,9 @@ class Supervisor:
         if config.voxel_size != m.explored.voxel_size:
             m.explored = ExploredRegion(config.voxel_size, config.explored_radius)
             self.out.explored.append(m.explored.full_update(m.now))
-        m.explored.radius = config.explored_radius
+        e = m.explored
+        e.radius, e.open_radius, e.strip_width = (config.explored_radius, config.explored_open_radius,
+                                                  config.explored_strip_width)
         m.graph.node_spacing, m.graph.connect_radius = config.node_spacing, config.connect_radius
         self.config = config
         self.out.persist_now = True

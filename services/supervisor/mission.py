@@ -45,7 +45,8 @@ class MissionState:
     def start(cls, config: SupervisorConfig) -> MissionState:
         return cls(
             graph=TraversedGraph(config.node_spacing, config.connect_radius),
-            explored=ExploredRegion(config.voxel_size, config.explored_radius),
+            explored=ExploredRegion(config.voxel_size, config.explored_radius, config.explored_open_radius,
+                                    config.explored_strip_width),
         )
 
     def pending(self) -> Target | None:

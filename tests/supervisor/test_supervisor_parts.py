@@ -117,3 +117,28 @@ def test_policy_table_uses_every_state_event_and_action_and_the_core_runs_each_a
     actions = Supervisor(SupervisorConfig()).actions
     assert set(actions) == set(Action) and all(callable(run) for run in actions.values())
     assert all(s is not State.STARTING for s, _ in TRANSITIONS.values())  # no way back to "not started"
+
+
+def _wall(x0, x1, y, step=0.1):
+    """Returns of a 2.5 m wall along x at y (1 m above the robot's position is in the obstacle band)."""
+    x = np.arange(x0, x1, step)
+    return np.stack([x, np.full_like(x, y), np.full_like(x, 1.0)], axis=1)
+
+
+def test_explored_region_reaches_farther_over_open_ground_but_not_through_a_doorway():
+    ground = np.array([[5.0, 0.0, 0.0], [0.0, 5.0, 0.0], [-5.5, 0.0, 0.0], [7.0, 0.0, 0.0]])
+    region = ExploredRegion(voxel_size=1.0, radius=3.0, open_radius=6.0, strip_width=1.5)
+    fresh = {tuple(v) for v in region.add_scan(ground, np.zeros(3)).tolist()}
+    assert fresh == {(5, 0, 0), (0, 5, 0), (-6, 0, 0)}  # open all round: 6 m, not the point 7 m off
+
+    # a corridor wall at y = 1.5 with a 1 m doorway at x in [-0.5, 0.5]; the room's floor beyond it
+    corridor = np.vstack([_wall(-8, -0.5, 1.5), _wall(0.5, 8, 1.5), _wall(-8, 8, -1.5)])
+    room = np.array([[0.0, 4.0, 0.0], [0.0, 5.5, 0.0]])
+    along = np.array([[5.0, 0.0, 0.0]])  # down the corridor, 3 m wide: a 1.5 m strip runs free
+    region = ExploredRegion(voxel_size=1.0, radius=3.0, open_radius=6.0, strip_width=1.5)
+    fresh = {tuple(v) for v in region.add_scan(np.vstack([corridor, room, along]), np.zeros(3)).tolist()}
+    assert (5, 0, 0) in fresh
+    assert not fresh & {(0, 4, 0), (0, 5, 0)}  # the room stays unexplored: its goals are still drawn
+
+    off = ExploredRegion(voxel_size=1.0, radius=3.0)  # no open radius: the near radius alone, as before
+    assert {tuple(v) for v in off.add_scan(ground, np.zeros(3)).tolist()} == set()
