@@ -20,17 +20,19 @@ from schemas.voxels import pack, packable
 from schemas.voxels import unpack as _unpack
 from services.supervisor import checks
 
+OBSTACLE_BAND = (0.5, 2.0)  # m above the robot's position: returns that block a strip (not ground, not canopy)
+DIRECTIONS = 72  # the reach is found along this many headings round the robot
+REACH_CELL = 0.25  # m: obstacle returns are thinned to one a square this wide first
+STRIP_WIDTH = 1.5  # m, the default (and what a state file written without one gets)
+
 
 def unpack(keys: np.ndarray) -> np.ndarray:
     return _unpack(keys).astype(np.int32)
 
-OBSTACLE_BAND = (0.5, 2.0)  # m above the robot's position: returns that block a strip (not ground, not canopy)
-DIRECTIONS = 72  # the reach is found along this many headings round the robot
-REACH_CELL = 0.25  # m: obstacle returns are thinned to one a square this wide first
-
 
 class ExploredRegion:
-    def __init__(self, voxel_size: float, radius: float, open_radius: float | None = None, strip_width: float = 1.5):
+    def __init__(self, voxel_size: float, radius: float, open_radius: float | None = None,
+                 strip_width: float = STRIP_WIDTH):
         self.voxel_size = voxel_size
         self.radius = radius
         self.open_radius = radius if open_radius is None else open_radius  # at most radius: off
@@ -128,7 +130,7 @@ class ExploredRegion:
     def from_state(cls, state: dict) -> ExploredRegion:
         radius = checks.positive(state["radius"])
         region = cls(checks.positive(state["voxel_size"]), radius, checks.positive(state.get("open_radius", radius)),
-                     checks.positive(state.get("strip_width", 1.5)))
+                     checks.positive(state.get("strip_width", STRIP_WIDTH)))
         voxels = checks.voxels(state["voxels"])
         ok = packable(voxels)
         region.skipped = int(len(ok) - ok.sum())
