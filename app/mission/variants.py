@@ -26,10 +26,9 @@ ABLATIONS: dict[str, dict[str, dict]] = {
     "no_cd": {"sampler": {"c_d": 0.0}},
     # The trail is the object of interest, with slightly higher c_a and c_c (paper, Table III); grass and
     # vegetation lose their baseline, since in a forest they fill most of the image and their summed
-    # baseline mass outweighs the trail's few pixels. Twice the draws a frame: the biased draws crowd on
-    # the trail near the robot, ground already explored, and with 8 the goal list ran dry.
+    # baseline mass outweighs the trail's few pixels.
     "trail_interest": {"sampler": {"roles": {"trail": {"role": "traversable", "interest": True, "c_a": 4.0}},
-                                   "c_c": 0.3, "baseline_value": 0.0, "m": 16}},
+                                   "c_c": 0.3, "baseline_value": 0.0}},
 }
 
 

@@ -31,9 +31,10 @@ class SupervisorConfig(ServiceSettings):
 
     # Explored region: voxels holding registered-scan points near the robot, and up to the open-space
     # radius where a strip this wide runs free of obstacles to them (a doorway narrower than it keeps
-    # the room behind unexplored; explored_open_radius <= explored_radius: off).
+    # the room behind unexplored). Off by default (open radius = radius): 6 m helped the fast-profile
+    # sweeps but starved make run's goal list (BENCHMARKS.md).
     explored_radius: float = Field(3.0, gt=0)  # m
-    explored_open_radius: float = Field(6.0, gt=0)  # m
+    explored_open_radius: float = Field(3.0, gt=0)  # m
     explored_strip_width: float = Field(1.5, gt=0)  # m
     voxel_size: float = Field(1.0, gt=0)  # m
     explored_full_period_s: float = Field(5.0, gt=0)  # s, whole set republished for late joiners
