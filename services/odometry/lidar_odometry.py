@@ -18,6 +18,7 @@ from services.odometry.config import OdometryConfig
 from services.odometry.core import BadSweep, check_times
 
 NORMAL_NEIGHBOURS = 8
+NORMAL_SAMPLES = 512  # normals enough to see a corridor's spread, at a cost that does not grow with the sweep
 JUMP_MARGIN_M = 0.5
 
 
@@ -37,6 +38,7 @@ def kiss_config(config: OdometryConfig) -> KISSConfig:
     out.data.deskew = False  # done here, on the whole sweep, before the ground is cut
     out.mapping.voxel_size = k.voxel_size if k.voxel_size is not None else k.max_range / 100.0
     out.mapping.max_points_per_voxel = k.max_points_per_voxel
+    out.registration.convergence_criterion = k.convergence_criterion
     out.registration.max_num_threads = k.max_threads
     return out
 
@@ -50,12 +52,13 @@ def valid_sweep(xyz: np.ndarray, times: np.ndarray | None, config: OdometryConfi
     if times is None:
         raise BadSweep("no_point_times", "the sweep has no per-point times (deskewing needs them)")
     check_times(times, len(xyz), config.max_sweep_s)
-    r = np.linalg.norm(xyz.astype(np.float64), axis=1)  # float32 squares of absurd coordinates overflow
-    keep = np.isfinite(r) & (r > config.kiss.min_range) & (r < config.kiss.max_range)
+    xyz = xyz.astype(np.float64)  # float32 squares of absurd coordinates overflow
+    r2 = np.einsum("ij,ij->i", xyz, xyz)
+    keep = np.isfinite(r2) & (r2 > config.kiss.min_range**2) & (r2 < config.kiss.max_range**2)
     if keep.sum() < config.health.min_points:
         raise BadSweep("too_few_points", f"{int(keep.sum())} finite points within range, "
                                              f"registration needs {config.health.min_points}")
-    xyz, times = xyz[keep].astype(np.float64), times[keep].astype(np.float64)
+    xyz, times = xyz[keep], times[keep].astype(np.float64)
     if np.ptp(times) <= 0:
         raise BadSweep("constant_time", "every point of the sweep has the same time")
     return xyz, times
@@ -66,7 +69,8 @@ def weakest_horizontal(points: np.ndarray) -> float:
     near 0 in a straight corridor, where one direction along the floor is fixed by nothing."""
     if len(points) <= NORMAL_NEIGHBOURS:
         return 0.0
-    _, idx = cKDTree(points).query(points, NORMAL_NEIGHBOURS)
+    samples = points[:: max(1, len(points) // NORMAL_SAMPLES)]
+    _, idx = cKDTree(points).query(samples, NORMAL_NEIGHBOURS)
     local = points[idx] - points[idx].mean(axis=1, keepdims=True)
     _, vectors = np.linalg.eigh(np.einsum("nki,nkj->nij", local, local))
     normals_xy = vectors[:, :2, 0]  # smallest eigenvalue's vector: the surface normal
