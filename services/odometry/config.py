@@ -13,7 +13,7 @@ class KissSettings(BaseModel):
     max_range: float = Field(100.0, gt=0)  # m
     min_range: float = Field(0.5, ge=0)  # m
     voxel_size: float | None = Field(0.5, gt=0)  # m (rooms and corridors need less than kiss_icp's max_range / 100)
-    # kiss_icp's 20 takes twice the time in tunnels and forest for no better a match (BENCHMARKS.md, "Odometry")
+    # kiss_icp's 20 takes three times as long in tunnels and forest for no better a match (BENCHMARKS.md, "Odometry")
     max_points_per_voxel: int = Field(5, gt=0)
     convergence_criterion: float = Field(1e-3, gt=0)  # ICP stops below this step (kiss_icp's default: 1e-4)
     deskew: bool = True  # undo the motion during a sweep with each point's time
