@@ -4,7 +4,8 @@ Per world, a short mission with ground-truth odometry records its distorted swee
 vlp16 profile, 16 x 1800 at 10 Hz) and wheel odometry. Then, sweep by sweep and in turn, the same
 sweep goes to ``KissICP.register_frame`` (the reference: its own deskew, every point, its constant
 velocity prior) and to the odometry service's handler (checks, deskew, ground cut, wheel prior,
-registration, health, the published messages). CPU time per sweep, one thread each; ATE of both.
+registration, the height from the ground, health, the published messages). CPU time per sweep, one
+thread each; ATE of both.
 """
 
 from __future__ import annotations

@@ -13,9 +13,14 @@ class KissSettings(BaseModel):
     max_range: float = Field(100.0, gt=0)  # m
     min_range: float = Field(0.5, ge=0)  # m
     voxel_size: float | None = Field(0.5, gt=0)  # m (rooms and corridors need less than kiss_icp's max_range / 100)
-    # kiss_icp's 20 takes three times as long in tunnels and forest for no better a match (BENCHMARKS.md, "Odometry")
-    max_points_per_voxel: int = Field(5, gt=0)
-    convergence_criterion: float = Field(1e-3, gt=0)  # ICP stops below this step (kiss_icp's default: 1e-4)
+    # kiss_icp's 20 points a voxel, 1e-4 step and 500 iterations take three to four times as long in
+    # tunnels and forest for no better a match (BENCHMARKS.md, "Odometry")
+    max_points_per_voxel: int = Field(3, gt=0)
+    convergence_criterion: float = Field(1e-3, gt=0)  # ICP stops below this step
+    max_iterations: int = Field(500, gt=0)  # ICP iterations a sweep at most (kiss_icp's 500)
+    # with the base's odometry as the prior ICP starts near the answer, and more iterations only slide
+    # it along a tunnel's or trail's axis (BENCHMARKS.md, "Odometry")
+    prior_iterations: int = Field(5, gt=0)
     deskew: bool = True  # undo the motion during a sweep with each point's time
     max_threads: int = Field(1, ge=0)  # 0: every core
 
@@ -45,6 +50,10 @@ class OdometryConfig(ServiceSettings):
     # keep every n-th ground point as well (height, roll and pitch): less height drift in hilly
     # forest, more horizontal error on flat ground (BENCHMARKS.md, "Odometry"); None keeps none
     ground_stride: int | None = Field(None, ge=1)
+    # height, roll and pitch held to least-squares planes of the ground seen before, a cell this size: with
+    # the ground cut and trunks or walls vertical little else holds them (BENCHMARKS.md, "Odometry");
+    # None: leave them to ICP
+    ground_cell_m: float | None = Field(1.0, gt=0)
     max_sweep_s: float = Field(1.0, gt=0)  # a point time further than this from its sweep's stamp: a bad sweep
     kiss: KissSettings = KissSettings()
     health: HealthSettings = HealthSettings()

@@ -1,4 +1,5 @@
-"""LiDAR odometry with the kiss_icp package: sweep checks, deskew, ground cut, motion prior, health.
+"""LiDAR odometry with the kiss_icp package: sweep checks, deskew, ground cut, motion prior, ICP, the
+ground's height and tilt, health.
 
 kiss_icp estimates the sensor's pose at the end of each sweep (its deskew moves every point there);
 here that pose is carried into the odometry frame (the robot's start pose) and to base_link."""
@@ -11,15 +12,20 @@ import numpy as np
 from kiss_icp.config import KISSConfig
 from kiss_icp.kiss_icp import KissICP
 from kiss_icp.preprocess import Preprocessor
+from kiss_icp.registration import Registration
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
 from schemas import Pose
 from services.odometry.config import OdometryConfig
 from services.odometry.core import BadSweep, check_times
+from services.odometry.ground import GroundPlanes
 
 NORMAL_NEIGHBOURS = 8
-NORMAL_SAMPLES = 512  # normals enough to see a corridor's spread, at a cost that does not grow with the sweep
+NORMAL_SAMPLES = 256  # normals enough to see a corridor's spread, at a cost that does not grow with the sweep
 JUMP_MARGIN_M = 0.5
+GROUND_STRIDE = 4  # every 4th ground point to the ground's planes: they are many, and alike
+GROUND_RANGE_M = 10.0  # and only near ones: a small pitch error lifts or lowers the far ground, and it adds up
 
 
 @dataclass
@@ -39,6 +45,7 @@ def kiss_config(config: OdometryConfig) -> KISSConfig:
     out.mapping.voxel_size = k.voxel_size if k.voxel_size is not None else k.max_range / 100.0
     out.mapping.max_points_per_voxel = k.max_points_per_voxel
     out.registration.convergence_criterion = k.convergence_criterion
+    out.registration.max_num_iterations = k.max_iterations
     out.registration.max_num_threads = k.max_threads
     return out
 
@@ -58,7 +65,7 @@ def valid_sweep(xyz: np.ndarray, times: np.ndarray | None, config: OdometryConfi
     if keep.sum() < config.health.min_points:
         raise BadSweep("too_few_points", f"{int(keep.sum())} finite points within range, "
                                              f"registration needs {config.health.min_points}")
-    xyz, times = xyz[keep], times[keep].astype(np.float64)
+    xyz, times = xyz.compress(keep, axis=0), times[keep].astype(np.float64)  # compress: faster than [keep] on rows
     if np.ptp(times) <= 0:
         raise BadSweep("constant_time", "every point of the sweep has the same time")
     return xyz, times
@@ -88,7 +95,12 @@ class LidarOdometry:
     def reset(self, odom_T_base: np.ndarray) -> None:
         """Forget the map; the next sweep's end is at this pose."""
         self.kiss = KissICP(kiss_config(self.config))
+        k = self.config.kiss
+        self.icp = {False: self.kiss.registration,  # from kiss_icp's constant velocity
+                    True: Registration(k.prior_iterations, k.convergence_criterion, k.max_threads)}  # from the wheels
         self.origin = odom_T_base  # base pose of the first sweep's end
+        cell = self.config.ground_cell_m
+        self.ground = GroundPlanes(cell) if cell is not None and self.config.ground_clearance_m is not None else None
         self.last: Estimate | None = None
 
     def register(self, stamp: float, xyz: np.ndarray, times: np.ndarray | None, base_T_sensor: np.ndarray,
@@ -100,7 +112,8 @@ class LidarOdometry:
         if self.last is not None and end <= self.last.stamp:
             raise BadSweep("old_stamp", f"sweep ends at {end:.3f} s, not after the last one ({self.last.stamp:.3f} s)")
         flags = []
-        if prior is not None and self.last is not None:
+        wheel = prior is not None and self.last is not None
+        if wheel:
             self.kiss.last_delta = np.linalg.inv(base_T_sensor) @ prior @ base_T_sensor
             flags.append("wheel_prior")
         deskewed = self.deskewer.preprocess(xyz, times, self.kiss.last_delta)
@@ -112,14 +125,19 @@ class LidarOdometry:
             keep = height > clearance
             if self.config.ground_stride:  # and every n-th ground point: the ground fixes height, roll, pitch
                 keep[:: self.config.ground_stride] = True
-            structure = deskewed[keep]
-        source = self.kiss.voxelize(structure)[0] if len(structure) else structure
+            structure = deskewed.compress(keep, axis=0)
+        source, downsampled = self.kiss.voxelize(structure) if len(structure) else (structure, structure)
         if len(source) >= self.config.health.min_points:
-            self.kiss.register_frame(structure, np.zeros(len(structure)))
-        else:
+            sensor_pose = self._align(source, wheel)
+        else:  # too little to register: the prior's motion, the map left as it is
             flags.append("few_points")
-            self._dead_reckon()
-        odom_T_sensor = self.origin @ base_T_sensor @ self.kiss.last_pose
+            sensor_pose, downsampled = self.kiss.last_pose @ self.kiss.last_delta, None
+        kiss_to_odom = self.origin @ base_T_sensor
+        odom_T_sensor = kiss_to_odom @ sensor_pose
+        if self.ground is not None:
+            odom_T_sensor = self._hold_to_ground(odom_T_sensor, deskewed.compress(~keep, axis=0)[::GROUND_STRIDE])
+            sensor_pose = np.linalg.inv(kiss_to_odom) @ odom_T_sensor
+        self._accept(sensor_pose, downsampled)
         odom_T_base = odom_T_sensor @ np.linalg.inv(base_T_sensor)
         if len(source) and weakest_horizontal(source @ odom_T_sensor[:3, :3].T) < self.config.health.degenerate_ratio:
             flags.append("degenerate")
@@ -131,7 +149,38 @@ class LidarOdometry:
         self.last = Estimate(end, odom_T_base, odom_T_sensor, points, flags)
         return self.last
 
-    def _dead_reckon(self) -> None:
-        """Too little to register: move by the prior (or the last motion), leave the map as it is."""
-        self.kiss.last_pose = self.kiss.last_pose @ self.kiss.last_delta
+    def _align(self, source: np.ndarray, wheel: bool) -> np.ndarray:
+        """kiss_icp's ICP of the registration points to its map from the motion prior (the steps of
+        ``KissICP.register_frame`` up to its map update, which waits for the ground's height)."""
+        k = self.kiss
+        sigma = k.adaptive_threshold.get_threshold()
+        guess = k.last_pose @ k.last_delta
+        pose = self.icp[wheel].align_points_to_map(points=source, voxel_map=k.local_map, initial_guess=guess,
+                                                   max_correspondance_distance=3 * sigma, kernel=sigma)
+        k.adaptive_threshold.update_model_deviation(np.linalg.inv(guess) @ pose)
+        return pose
 
+    def _hold_to_ground(self, odom_T_sensor: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        """The estimate moved up or down and tilted onto the planes of the ground seen before (the ground
+        fixes height, roll and pitch, the structure the rest); this sweep's near ground points (sensor
+        frame) added to them."""
+        ground = ground[np.einsum("ij,ij->i", ground[:, :2], ground[:, :2]) < GROUND_RANGE_M**2]
+        ground = ground @ odom_T_sensor[:3, :3].T + odom_T_sensor[:3, 3]
+        centre = odom_T_sensor[:3, 3]
+        fit = self.ground.offset(ground, centre)
+        if fit is not None:
+            height, slope_x, slope_y = fit
+            correction = np.eye(4)  # a tilt about the sensor that levels the sweep's ground, then the height
+            correction[:3, :3] = Rotation.from_rotvec([-slope_y, slope_x, 0.0]).as_matrix()
+            correction[:3, 3] = centre - correction[:3, :3] @ centre - [0.0, 0.0, height]
+            odom_T_sensor = correction @ odom_T_sensor
+            ground = ground @ correction[:3, :3].T + correction[:3, 3]
+        self.ground.add(ground)
+        return odom_T_sensor
+
+    def _accept(self, sensor_pose: np.ndarray, downsampled: np.ndarray | None) -> None:
+        """kiss_icp's map takes the sweep at its final pose, and the motion model the motion."""
+        if downsampled is not None:
+            self.kiss.local_map.update(downsampled, sensor_pose)
+        self.kiss.last_delta = np.linalg.inv(self.kiss.last_pose) @ sensor_pose
+        self.kiss.last_pose = sensor_pose

@@ -142,6 +142,23 @@ def test_old_and_repeated_sweeps_are_dropped(indoor):
         assert e.value.reason == "old_stamp"
 
 
+def test_the_ground_seen_before_holds_the_height_on_a_hilly_trail():
+    sweeps, wheel, truth = drive("forest_trail", 15.0)
+    errors = {}
+    for cell in (1.0, None):
+        odometry, last, heights = LidarOdometry(KISS.model_copy(update={"ground_cell_m": cell})), None, []
+        for scan, _ in sweeps:
+            end = round(scan.stamp + 0.1, 3)
+            prior = np.linalg.inv(wheel[last]) @ wheel[end] if last is not None else None
+            estimate = odometry.register(scan.stamp, scan.xyz, scan.time, MOUNT, prior)
+            heights.append((estimate.odom_T_base[2, 3], truth[end][2, 3]))
+            last = end
+        h = np.array(heights) - heights[0]
+        errors[cell] = np.abs(h[:, 0] - h[:, 1]).max()
+        climbed = np.ptp(h[:, 1])
+    assert climbed > 0.4 and errors[1.0] < 0.1 and errors[None] > 2 * errors[1.0], (climbed, errors)
+
+
 def test_a_straight_corridor_is_degenerate_along_its_axis_and_a_room_is_not():
     rng = np.random.default_rng(1)
     along = rng.uniform(-20, 20, 2000)
