@@ -61,7 +61,7 @@ class GroundPlanes:
 
     def _cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ij = np.floor(points[:, :2] / self.cell).astype(np.int64)
-        local = points.astype(np.float64).copy()
+        local = points.astype(np.float64)  # a copy
         local[:, :2] -= (ij + 0.5) * self.cell
         return ij[:, 0] * 4_294_967_296 + ij[:, 1], local
 
