@@ -31,7 +31,7 @@ PUBLISHERS: dict[Topic, tuple[str, ...]] = {
     k.LABELS: ("segmentation",),
     k.ODOM: ("odometry", "ros2_bridge"), k.REGISTERED_SCAN: ("odometry", "ros2_bridge"),
     k.SAMPLER_DEBUG: ("sampler",), k.CANDIDATES: ("sampler",), k.HAZARDS: ("sampler",),
-    k.WAYPOINTS: ("validator",),
+    k.WAYPOINTS: ("validator",), k.REVOKED: ("validator",),
     k.PLAN: ("planner",),
     k.NAV_GOAL: ("supervisor", "frontier"), k.PROGRESS: ("supervisor", "frontier"),
     k.WAYPOINT_EVENTS: ("supervisor",), k.TABOO: ("supervisor",), k.EXPLORED: ("supervisor",),

@@ -10,6 +10,7 @@ from schemas.exploration import (
     NavStatus,
     Plan,
     RelocationGraph,
+    RevokedWaypoints,
     TabooList,
     ValidatedWaypoints,
     WaypointCandidates,
@@ -22,7 +23,7 @@ from schemas.system import ConfigUpdate, Diagnostics, Sequenced, SimClock, SimMe
 __all__ = [
     "Array", "CameraInfo", "ConfigUpdate", "DecodeError", "DepthImage", "Diagnostics", "ExploredUpdate",
     "HazardPoints", "Header", "LabelImage", "Message", "MissionProgress", "NavGoal", "NavStatus", "Odometry", "Plan",
-    "PointCloud", "Pose", "PoseStamped", "Quaternion", "RelocationGraph", "RgbImage", "Sequenced",
+    "PointCloud", "Pose", "PoseStamped", "Quaternion", "RelocationGraph", "RevokedWaypoints", "RgbImage", "Sequenced",
     "SimClock", "SimMetrics", "StageTiming", "SyncReply", "TabooList", "ValidatedWaypoints", "Vector3", "WaypointCandidates",
     "WaypointEvent", "decode", "encode",
 ]

@@ -55,6 +55,17 @@ class ValidatedWaypoints(Message):
     rejected: dict[Name, int] = Field(default_factory=dict, max_length=MAX_ENTRIES)  # reason -> count in the batch
 
 
+class RevokedWaypoints(Message):
+    """Planned waypoints the validator no longer accepts: scans seen since it accepted them (often from
+    the camera alone, beyond the LiDAR's reach) contradict them; the planner drops them, the
+    supervisor gives up driving to one."""
+
+    SCHEMA: ClassVar[str] = "sge.RevokedWaypoints"
+    ids: Array("int64", 1, max_len=MAX_WAYPOINTS)
+    points: Array("float64", 2, 3, max_len=MAX_WAYPOINTS, max_abs=MAX_COORDINATE)
+    reason: Name
+
+
 class Plan(Message):
     """The goal list in visiting order; ``source_stamps`` are the stamps of the frames each came from."""
 

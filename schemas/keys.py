@@ -14,6 +14,7 @@ from schemas.exploration import (
     NavStatus,
     Plan,
     RelocationGraph,
+    RevokedWaypoints,
     TabooList,
     ValidatedWaypoints,
     WaypointCandidates,
@@ -60,6 +61,7 @@ SAMPLER_DEBUG = Topic("sampler/debug", RgbImage, Stream.SENSOR)
 CANDIDATES = Topic("sampler/candidates", WaypointCandidates)
 HAZARDS = Topic("sampler/hazards", HazardPoints)
 WAYPOINTS = Topic("validator/waypoints", ValidatedWaypoints)
+REVOKED = Topic("validator/revoked", RevokedWaypoints)
 PLAN = Topic("planner/plan", Plan)
 NAV_GOAL = Topic("nav/goal", NavGoal)
 NAV_STATUS = Topic("nav/status", NavStatus)

@@ -1,4 +1,5 @@
-"""The planner on the bus: waypoints, odometry, explored region, taboo list and waypoint events in; plans out.
+"""The planner on the bus: waypoints, revocations, odometry, explored region, taboo list and waypoint events
+in; plans out.
 
 Two plans per new batch: when a batch of validated waypoints changes the goal list, the planner
 publishes at once the warm start (the previous order with the new waypoints put in by cheapest
@@ -8,7 +9,7 @@ robot's position), so a new waypoint reaches navigation without waiting for the 
 triggers publish the searched plan only.
 
 When it re-solves: on every batch that changed the goal list, on every removal (explored, taboo,
-visited, failed, bound lowered), and on odometry only once the robot has moved
+visited, failed, revoked by the validator, bound lowered), and on odometry only once the robot has moved
 ``resolve_distance`` since the last solve (never on every odometry message). Every change is
 written to the state file before the plan goes out, so a restarted planner continues the mission.
 
@@ -20,8 +21,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from schemas import ExploredUpdate, Header, Odometry, Plan, TabooList, ValidatedWaypoints, WaypointEvent
-from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
+from schemas import (
+    ExploredUpdate,
+    Header,
+    Odometry,
+    Plan,
+    RevokedWaypoints,
+    TabooList,
+    ValidatedWaypoints,
+    WaypointEvent,
+)
+from schemas.keys import EXPLORED, ODOM, PLAN, REVOKED, TABOO, WAYPOINT_EVENTS, WAYPOINTS
 from schemas.regions import TabooRegions
 from services.planner import polish
 from services.planner.config import PlannerConfig
@@ -49,6 +59,7 @@ class PlannerNode(Node):
         bus.subscribe(EXPLORED, self.on_explored)
         bus.subscribe(TABOO, self.on_taboo)
         bus.subscribe(WAYPOINT_EVENTS, self.on_event)
+        bus.subscribe(REVOKED, self.on_revoked)
         bus.serve(PLAN, lambda: self.last_plan)  # a restarted supervisor's plan: this one, not its saved one
         # What changed while it was down, or since its file was written: the supervisor's whole sets.
         for msg in bus.request(TABOO, timeout=0.5):
@@ -106,6 +117,12 @@ class PlannerNode(Node):
             return
         self.counters[f"removed.{msg.outcome}"] += 1
         self._changed()
+
+    def on_revoked(self, msg: RevokedWaypoints) -> None:
+        self.planner.tick(msg.stamp)
+        removed = self.planner.remove(msg.ids.tolist())
+        self.counters["removed.revoked"] += len(removed)
+        self._changed(replan=bool(removed))
 
     def reconfigure(self, config: PlannerConfig) -> None:
         merged, dropped = self.planner.set_params(config)

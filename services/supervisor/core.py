@@ -46,7 +46,7 @@ class Supervisor:
         self.actions: dict[Action, Callable[[], None]] = {
             A.SEND_GOAL: self._send_goal, A.START_RELOCATION: self._start_relocation,
             A.SEND_NEXT_NODE: self.send_next_node, A.ABORT_RELOCATION: self._abort_relocation,
-            A.MARK_VISITED: self._mark_visited, A.MARK_FAILED: self._mark_failed,
+            A.MARK_VISITED: self._mark_visited, A.MARK_FAILED: self._mark_failed, A.DROP_TARGET: self._drop_target,
             A.SEND_LOOK: idle.send_look, A.END_LOOK: idle.end_look, A.ABORT_LOOK: idle.abort_look,
             A.START_REVISIT: idle.start_revisit, A.END_REVISIT: idle.end_revisit,
             A.FAIL_REVISIT: idle.fail_revisit, A.ABORT_REVISIT: idle.abort_revisit,
@@ -129,6 +129,13 @@ class Supervisor:
         m.plan = [Target(int(i), as_tuple(p)) for i, p, ok in zip(plan.ids, plan.points, finite, strict=True) if ok]
         self.counters["plans_empty" if not m.plan else "plans"] += 1
         self.offer_next()
+
+    def observe_revoked(self, ids: list[int]) -> None:
+        """Waypoints the validator took back: never offered again; the one driven to is given up."""
+        m = self.mission
+        m.finished.update(ids)
+        if m.target is not None and m.target.waypoint_id in ids:
+            self.fire(Event.REVOKED)
 
     def observe_nav_status(self, status: NavStatus) -> None:
         self.advance(status.stamp)
@@ -261,6 +268,13 @@ class Supervisor:
             m.taboo.add(target, half, m.now, duration)
             self.out.taboo_changed = True
         self._finish("failed")
+
+    def _drop_target(self) -> None:
+        m = self.mission
+        self.counters["targets_revoked"] += 1
+        self.cancel_active()
+        m.active = m.target = None
+        m.relocation_path = []
 
     def _lift_taboo(self) -> None:
         m = self.mission

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
-from schemas import MissionProgress, NavStatus, Odometry, Plan, PointCloud
+from schemas import MissionProgress, NavStatus, Odometry, Plan, PointCloud, RevokedWaypoints
 from schemas.keys import (
     EXPLORED,
     NAV_GOAL,
@@ -15,6 +15,7 @@ from schemas.keys import (
     PROGRESS,
     REGISTERED_SCAN,
     RELOCATION_GRAPH,
+    REVOKED,
     TABOO,
     WAYPOINT_EVENTS,
 )
@@ -44,6 +45,7 @@ class SupervisorNode(Node):
         bus.subscribe(REGISTERED_SCAN, lambda m: self._handle("scan", self._on_scan, m))
         bus.subscribe(PLAN, lambda m: self._handle("plan", self._on_plan, m))
         bus.subscribe(NAV_STATUS, lambda m: self._handle("nav_status", self._on_nav_status, m))
+        bus.subscribe(REVOKED, lambda m: self._handle("revoked", self._on_revoked, m))
         bus.serve(TABOO, lambda: self.mission.taboo.message(self.mission.now))
         bus.serve(EXPLORED, lambda: self.mission.explored.full_update(self.mission.now))
         bus.serve(RELOCATION_GRAPH, lambda: self.mission.graph.message(self.mission.now))
@@ -119,6 +121,9 @@ class SupervisorNode(Node):
 
     def _on_plan(self, msg: Plan) -> None:
         self.core.observe_plan(msg)
+
+    def _on_revoked(self, msg: RevokedWaypoints) -> None:
+        self.core.observe_revoked(msg.ids.tolist())
 
     def _on_nav_status(self, msg: NavStatus) -> None:
         if msg.goal_id < 0:

@@ -27,6 +27,7 @@ class Event(StrEnum):
     REACHED = "reached"  # nav reports reached, or ||w - p|| < tau
     FAILED = "failed"  # nav reports failure
     EXPIRED = "expired"  # past expiry_factor times the estimated traverse time
+    REVOKED = "revoked"  # the validator no longer accepts the target waypoint (later scans contradict it)
     NODE_REACHED = "node_reached"  # a relocation node reached, more to go
     PATH_DONE = "path_done"  # the last relocation node reached
     LOOK = "look"  # waiting with no pending waypoint for look_around_after_s, turns left to try
@@ -42,6 +43,7 @@ class Action(StrEnum):
     ABORT_RELOCATION = "abort_relocation"  # a leg failed: forget its edge, drive to the target directly
     MARK_VISITED = "mark_visited"
     MARK_FAILED = "mark_failed"  # cancel, make the target taboo
+    DROP_TARGET = "drop_target"  # cancel, no taboo: the place was never a goal
     SEND_LOOK = "send_look"  # turn in place
     END_LOOK = "end_look"
     ABORT_LOOK = "abort_look"  # cancel the turn, which still counts
@@ -69,10 +71,12 @@ TRANSITIONS: dict[tuple[State, Event], tuple[State, Action]] = {
     (S.NAVIGATING, E.REACHED): (S.WAITING, A.MARK_VISITED),
     (S.NAVIGATING, E.FAILED): (S.WAITING, A.MARK_FAILED),
     (S.NAVIGATING, E.EXPIRED): (S.WAITING, A.MARK_FAILED),
+    (S.NAVIGATING, E.REVOKED): (S.WAITING, A.DROP_TARGET),
     (S.RELOCATING, E.NODE_REACHED): (S.RELOCATING, A.SEND_NEXT_NODE),
     (S.RELOCATING, E.PATH_DONE): (S.NAVIGATING, A.SEND_GOAL),
     (S.RELOCATING, E.FAILED): (S.NAVIGATING, A.ABORT_RELOCATION),
     (S.RELOCATING, E.EXPIRED): (S.NAVIGATING, A.ABORT_RELOCATION),
+    (S.RELOCATING, E.REVOKED): (S.WAITING, A.DROP_TARGET),
     (S.REVISITING, E.NODE_REACHED): (S.REVISITING, A.SEND_NEXT_NODE),
     (S.REVISITING, E.PATH_DONE): (S.WAITING, A.END_REVISIT),
     (S.REVISITING, E.FAILED): (S.WAITING, A.FAIL_REVISIT),

@@ -53,4 +53,12 @@ class ValidatorConfig(ServiceSettings):
     # Ground points straddle voxel layers; a candidate also counts as explored when the voxel this far
     # above or below it is explored.
     explored_z_tolerance: float = Field(0.3, ge=0)  # m
-    request_state_on_start: bool = True  # ask the supervisor for its taboo list and explored set
+    request_state_on_start: bool = True  # ask for the supervisor's taboo list and explored set, the planner's plan
+    # The camera sees farther than the LiDAR's grid reaches: a waypoint accepted out there (a tree's crown
+    # labelled vegetation, 3 m up) is checked again against later scans, and revoked once they place it
+    # off the ground (otherwise the robot drove under it and failed "on another level", a taboo region).
+    recheck_plan: bool = True
+    recheck_period_s: float = Field(1.0, ge=0)  # s (message time) between checks of the plan
+    # m between a planned waypoint and the ground seen there that revokes it: another level, as the
+    # navigation stack judges (a point in a bush's cell, a few decimetres up, is still reached)
+    recheck_tolerance_m: float = Field(1.0, gt=0)

@@ -11,11 +11,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemas import ExploredUpdate, Header, PointCloud, TabooList, ValidatedWaypoints, WaypointCandidates
+from schemas import (
+    ExploredUpdate,
+    Header,
+    Plan,
+    PointCloud,
+    RevokedWaypoints,
+    TabooList,
+    ValidatedWaypoints,
+    WaypointCandidates,
+)
 from schemas.regions import ExploredVoxels, TabooRegions
 from services.validator.boundary import Boundary
 from services.validator.config import ValidatorConfig
-from services.validator.traversability import TraversabilityMap
+from services.validator.traversability import OFF_GROUND, TraversabilityMap
 
 INVALID, BOUNDARY, TABOO, EXPLORED = "invalid", "boundary", "taboo", "explored"
 
@@ -32,6 +41,10 @@ class MalformedCandidates(ValidatorError):
 
 class MalformedTaboo(ValidatorError):
     reason = "malformed_taboo"
+
+
+class MalformedPlan(ValidatorError):
+    reason = "malformed_plan"
 
 
 class NoRobotPose(ValidatorError):
@@ -59,6 +72,10 @@ class Validator:
         self.taboo = TabooRegions()
         self.explored = ExploredVoxels()
         self.robot: np.ndarray | None = None
+        self.plan = Plan(header=Header(), ids=np.zeros(0, np.int64), points=np.zeros((0, 3)),
+                         source_stamps=np.zeros(0))
+        self.revoked: set[int] = set()  # ids of the current plan revoked already
+        self._next_recheck = float("-inf")
 
     def reconfigure(self, config: ValidatorConfig) -> None:
         """Checks follow the new config; the height grid restarts only when its geometry changed."""
@@ -78,6 +95,28 @@ class Validator:
         if robot is None:
             raise NoRobotPose("registered scan before any odometry or sensor pose")
         return self.traversability.insert(scan.xyz, robot)
+
+    def set_plan(self, plan: Plan) -> None:
+        if len(plan.ids) != len(plan.points):
+            raise MalformedPlan(f"{len(plan.ids)} ids but {len(plan.points)} points")
+        self.plan = plan
+        self.revoked &= set(plan.ids.tolist())
+
+    def recheck_plan(self, now: float) -> RevokedWaypoints | None:
+        """The plan's waypoints that the height grid now places on another level than the ground's, once
+        each; None when none."""
+        cfg = self.config
+        if not (cfg.recheck_plan and cfg.traversability.enabled) or now < self._next_recheck:
+            return None
+        self._next_recheck = now + cfg.recheck_period_s
+        fresh = np.array([i not in self.revoked for i in self.plan.ids.tolist()], dtype=bool)
+        ids, points = self.plan.ids[fresh], self.plan.points[fresh]
+        off = self.traversability.off_ground(points, cfg.recheck_tolerance_m)
+        if not off.any():
+            return None
+        self.revoked.update(ids[off].tolist())
+        return RevokedWaypoints(header=Header(stamp=now, frame_id=self.plan.header.frame_id), ids=ids[off],
+                                points=points[off], reason=OFF_GROUND)
 
     def set_taboo(self, msg: TabooList) -> None:
         try:

@@ -1,12 +1,15 @@
-"""Validator node. Its taboo and explored views are not persisted: on start it asks the supervisor for
-them (the supervisor serves both), and the supervisor republishes the taboo list on every change and
-the whole explored set periodically, so a restarted validator converges within one period anyway.
-The height grid is local and rebuilt from the next scans."""
+"""Validator node. Its taboo and explored views and the plan are not persisted: on start it asks the
+supervisor for the first two and the planner for the plan; the supervisor republishes the taboo list
+on every change and the whole explored set periodically, and the planner each plan, so a restarted
+validator converges within one period anyway. The height grid is local and rebuilt from the next scans.
+
+After a scan it checks the plan's waypoints again (once per ``recheck_period_s``): one the scans now
+place off the ground is published on ``validator/revoked``."""
 
 from __future__ import annotations
 
-from schemas import ExploredUpdate, Odometry, PointCloud, TabooList, WaypointCandidates
-from schemas.keys import CANDIDATES, EXPLORED, ODOM, REGISTERED_SCAN, TABOO, WAYPOINTS
+from schemas import ExploredUpdate, Odometry, Plan, PointCloud, TabooList, WaypointCandidates
+from schemas.keys import CANDIDATES, EXPLORED, ODOM, PLAN, REGISTERED_SCAN, REVOKED, TABOO, WAYPOINTS
 from services.validator.config import ValidatorConfig
 from services.validator.core import Validator, ValidatorError, empty_batch
 from sge.bus import Bus
@@ -24,6 +27,7 @@ class ValidatorNode(Node):
         bus.subscribe(TABOO, self.on_taboo)
         bus.subscribe(EXPLORED, self.on_explored)
         bus.subscribe(CANDIDATES, self.on_candidates)
+        bus.subscribe(PLAN, self.on_plan)
         if config.request_state_on_start:
             self._request_state()
 
@@ -32,6 +36,8 @@ class ValidatorNode(Node):
             self.on_taboo(msg)
         for msg in self.bus.request(EXPLORED, timeout=0.5):
             self.on_explored(msg)
+        for msg in self.bus.request(PLAN, timeout=0.5):  # the planner serves its last plan
+            self.on_plan(msg)
 
     def reconfigure(self, config: ValidatorConfig) -> None:
         self.core.reconfigure(config)
@@ -45,6 +51,20 @@ class ValidatorNode(Node):
                 self.core.add_scan(scan)
         except ValidatorError as e:
             self._dropped(e, "scan")
+            return
+        with self.timings.stage("recheck_plan"):
+            revoked = self.core.recheck_plan(scan.stamp)
+        if revoked is not None:
+            self.counters[f"revoked.{revoked.reason}"] += len(revoked.ids)
+            self.log.info("revoked %d planned waypoints (%s): %s", len(revoked.ids), revoked.reason,
+                          revoked.ids.tolist())
+            self.bus.publish(REVOKED, revoked)
+
+    def on_plan(self, msg: Plan) -> None:
+        try:
+            self.core.set_plan(msg)
+        except ValidatorError as e:
+            self._dropped(e, "plan")
 
     def on_taboo(self, msg: TabooList) -> None:
         try:

@@ -154,17 +154,39 @@ class TraversabilityMap:
         fx, fy = np.clip(foot[..., 0], 0, self.n - 1), np.clip(foot[..., 1], 0, self.n - 1)
         return np.any(lay.obstacle[fx, fy] & foot_in, axis=1), np.any(lay.steep[fx, fy] & foot_in, axis=1)
 
-    def _above_nearby_ground(self, points: np.ndarray, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+    def _above_nearby_ground(self, points: np.ndarray, cx: np.ndarray, cy: np.ndarray, tolerance: float) -> np.ndarray:
         """A candidate over an unobserved cell (between LiDAR rings) still has to be near the lowest
         observed ground within ``gap_ground_radius``, up to the slope limit: a camera pixel labelled as a
         baseline class up in a canopy is not a place to drive to."""
         r = int(np.ceil(self.settings.gap_ground_radius / self.settings.cell_size))
-        allowed = self.settings.ground_tolerance + self.settings.gap_ground_radius * self._tan
+        allowed = tolerance + self.settings.gap_ground_radius * self._tan
         out = np.zeros(len(points), bool)
         for i, (x, y) in enumerate(zip(cx.tolist(), cy.tolist(), strict=True)):
             ground = self.zmin[max(x - r, 0) : x + r + 1, max(y - r, 0) : y + r + 1].min()
             out[i] = np.isfinite(ground) and abs(points[i, 2] - ground) > allowed
         return out
+
+    def off_ground(self, points: np.ndarray, tolerance: float) -> np.ndarray:
+        """Per point: further than ``tolerance`` from the ground the scans show there (whatever else is near)."""
+        if len(points) == 0 or self.origin is None:
+            return np.zeros(len(points), dtype=bool)
+        _, inside, cx, cy, own_observed = self._cells(points)
+        return self._off_ground(points, inside, cx, cy, own_observed, tolerance)
+
+    def _cells(self, points: np.ndarray):
+        """Each point's cell, whether it is in the window, its clipped index, whether it was observed."""
+        cells = self.cells_of(points[:, :2])
+        inside = np.all((cells >= 0) & (cells < self.n), axis=1)
+        cx, cy = np.clip(cells[:, 0], 0, self.n - 1), np.clip(cells[:, 1], 0, self.n - 1)
+        return cells, inside, cx, cy, inside & np.isfinite(self.zmin[cx, cy])
+
+    def _off_ground(self, points, inside, cx, cy, own_observed, tolerance: float) -> np.ndarray:
+        off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > tolerance)
+        off_ground |= inside & ~own_observed & self._above_nearby_ground(points, cx, cy, tolerance)
+        if self.robot is not None:  # where the scans' overhead returns go, a candidate cannot be ground
+            rise, horizontal = points[:, 2] - self.robot[2], np.hypot(*(points[:, :2] - self.robot[:2]).T)
+            off_ground |= self._overhead(rise, horizontal)
+        return off_ground
 
     def _reasons(self, points: np.ndarray, near) -> np.ndarray:
         reasons = np.full(len(points), OK, dtype=object)
@@ -173,18 +195,10 @@ class TraversabilityMap:
         if self.origin is None:
             reasons[:] = UNOBSERVED if self.settings.unobserved == "reject" else OK
             return reasons
-        cells = self.cells_of(points[:, :2])
-        inside = np.all((cells >= 0) & (cells < self.n), axis=1)
-        cx, cy = np.clip(cells[:, 0], 0, self.n - 1), np.clip(cells[:, 1], 0, self.n - 1)
-        own_observed = inside & np.isfinite(self.zmin[cx, cy])
+        cells, inside, cx, cy, own_observed = self._cells(points)
         near_obstacle, near_steep = near(cells)
-        off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > self.settings.ground_tolerance)
-        off_ground |= inside & ~own_observed & self._above_nearby_ground(points, cx, cy)
         unobserved = ~own_observed & (self.settings.unobserved == "reject")
-        if self.robot is not None:  # where the scans' overhead returns go, a candidate cannot be ground
-            rise, horizontal = points[:, 2] - self.robot[2], np.hypot(*(points[:, :2] - self.robot[:2]).T)
-            off_ground |= self._overhead(rise, horizontal)
-        reasons[off_ground] = OFF_GROUND
+        reasons[self._off_ground(points, inside, cx, cy, own_observed, self.settings.ground_tolerance)] = OFF_GROUND
         reasons[near_steep] = SLOPE
         reasons[near_obstacle] = OBSTACLE
         reasons[unobserved] = UNOBSERVED

@@ -6,12 +6,13 @@ from schemas import (
     Header,
     Odometry,
     Pose,
+    RevokedWaypoints,
     TabooList,
     ValidatedWaypoints,
     Vector3,
     WaypointEvent,
 )
-from schemas.keys import EXPLORED, ODOM, PLAN, TABOO, WAYPOINT_EVENTS, WAYPOINTS
+from schemas.keys import EXPLORED, ODOM, PLAN, REVOKED, TABOO, WAYPOINT_EVENTS, WAYPOINTS
 from services.planner.config import PlannerConfig
 from services.planner.node import PlannerNode
 from sge.bus.memory import MemoryHub
@@ -86,6 +87,17 @@ def test_resolves_on_removals_and_large_moves_only(tmp_path):
                             half_sizes=np.array([2.0]), expires=np.array([60.0])))
     assert d.plans[-1].ids.tolist() == []  # an empty plan: nothing left to explore
     assert d.node.counters["removed.taboo"] == 1
+
+
+def test_waypoints_the_validator_revokes_leave_the_plan(tmp_path):
+    d = Driver(tmp_path)
+    d.odom(0.0, 0, 0)
+    d.waypoints(1.0, [[10, 0, 0], [20, 0, 3], [30, 0, 0]])
+    count = len(d.plans)
+    d.send(REVOKED, RevokedWaypoints(header=Header(stamp=2.0), ids=np.array([1, 7]), points=np.zeros((2, 3)),
+                                     reason="off_ground"))
+    assert len(d.plans) == count + 1 and d.plans[-1].ids.tolist() == [0, 2]
+    assert d.node.counters["removed.revoked"] == 1
 
 
 def test_bad_batches_are_counted_not_raised(tmp_path):

@@ -414,3 +414,29 @@ def test_stale_stamps_are_dropped_and_only_a_clock_going_on_behind_is_a_new_run(
             sup.observe_odom(0.1 * (k + 1), np.zeros(3))
     with pytest.raises(ClockWentBack, match="10 messages in a row"):
         sup.observe_odom(1.1, np.zeros(3))
+
+
+def test_a_revoked_target_is_given_up_without_taboo_and_the_next_waypoint_sent():
+    sup = make()
+    sup.observe_plan(plan([10, 0, 0], [0, 10, 0], [0, -10, 0]))
+    assert [g.goal_id for g in sup.take().goals] == [1]
+    sup.observe_revoked([3])  # not the target: only never offered
+    assert sup.mission.state is State.NAVIGATING and sup.take().goals == []
+    sup.observe_revoked([1])
+    out = sup.take()
+    assert [(g.goal_id, g.cancel) for g in out.goals] == [(1, True), (2, False)]
+    assert out.goals[1].position.y == 10.0 and out.events == [] and not out.taboo_changed
+    assert len(sup.mission.taboo) == 0 and sup.mission.failed == 0 and sup.counters["targets_revoked"] == 1
+    sup.observe_nav_status(status(2, "reached", 5.0))
+    assert sup.take().goals == [] and sup.mission.state is State.WAITING  # 3 stays revoked
+
+
+def test_a_revoked_target_ends_its_relocation():
+    sup = explored_line()
+    sup.observe_plan(plan([-1.0, 3.0, 0.0], ids=[101]))
+    sup.take()
+    assert sup.mission.state is State.RELOCATING
+    sup.observe_revoked([101])
+    out = sup.take()
+    assert [g.cancel for g in out.goals] == [True] and sup.mission.state is State.WAITING
+    assert sup.mission.relocation_path == [] and sup.mission.target is None

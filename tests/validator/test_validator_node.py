@@ -6,12 +6,13 @@ from schemas import (
     ExploredUpdate,
     Header,
     Odometry,
+    Plan,
     PointCloud,
     Pose,
     TabooList,
     WaypointCandidates,
 )
-from schemas.keys import CANDIDATES, CONFIG, EXPLORED, ODOM, REGISTERED_SCAN, TABOO, WAYPOINTS
+from schemas.keys import CANDIDATES, CONFIG, EXPLORED, ODOM, PLAN, REGISTERED_SCAN, REVOKED, TABOO, WAYPOINTS
 from services.validator.config import ValidatorConfig
 from services.validator.node import ValidatorNode
 from sge.bus import MemoryHub
@@ -104,3 +105,70 @@ def test_config_update_over_the_bus_changes_the_boundary():
     h.io.publish(CONFIG, update, service="validator")
     h.send(CANDIDATES, candidates([[5.0, 0.0, 0.0]], stamp=1.0))
     assert h.out[0].rejected == {"boundary": 1}
+
+
+def plan_of(points, ids, stamp=0.0):
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    return Plan(header=Header(stamp=stamp), ids=np.asarray(ids, dtype=np.int64), points=pts,
+                source_stamps=np.zeros(len(pts)))
+
+
+def test_planned_waypoints_later_scans_place_off_the_ground_are_revoked_once():
+    h = Harness()
+    revoked = []
+    h.io.subscribe(REVOKED, revoked.append)
+    h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=flat(extent=8.0).astype(np.float32)))
+    # beyond the 40 m window: seen by the camera only, accepted; one 3 m up (a tree's crown), one 0.5 m
+    # (a bush's top: not where a goal should be, but reached all the same)
+    far = [[30.0, 0.0, 3.0], [30.0, 4.0, 0.5]]
+    h.send(CANDIDATES, candidates(far, stamp=1.5))
+    assert len(h.out[-1].points) == 2
+    h.send(PLAN, plan_of(far, ids=[5, 6]))
+    assert revoked == []
+    h.send(ODOM, Odometry(header=Header(stamp=2.0), pose=Pose.planar(14.0, 0.0)))
+    crown = flat(extent=1.0, z=3.0, centre=(30.0, 0.0))  # over the ground there: an obstacle cell too
+    scan = np.vstack([flat(extent=8.0, centre=(28.0, 2.0)), crown]).astype(np.float32)
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=2.0), xyz=scan))
+    assert h.node.core.traversability.classify(np.array(far)).tolist() == ["obstacle", "off_ground"]
+    assert [(m.ids.tolist(), m.points.tolist(), m.reason) for m in revoked] == [([5], [far[0]], "off_ground")]
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=3.5), xyz=scan))
+    assert len(revoked) == 1 and h.node.counters["revoked.off_ground"] == 1  # once: the planner drops it
+
+
+def test_the_plan_is_checked_again_no_more_often_than_its_period_and_not_when_switched_off():
+    cases = [(ValidatorConfig(), [[1], [2]]), (ValidatorConfig(recheck_period_s=5.0), [[1, 2]]),
+             (ValidatorConfig(recheck_plan=False), [])]
+    for config, expected in cases:
+        h = Harness(config)
+        revoked = []
+        h.io.subscribe(REVOKED, revoked.append)
+        h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
+        scan = flat(extent=8.0).astype(np.float32)
+        h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=scan))
+        h.send(PLAN, plan_of([[2.0, 0.0, 1.2]], ids=[1]))
+        h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=2.0), xyz=scan))  # within the period
+        h.send(PLAN, plan_of([[2.0, 0.0, 1.2], [3.0, 0.0, 1.2]], ids=[1, 2]))
+        h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=7.0), xyz=scan))
+        assert [m.ids.tolist() for m in revoked] == expected, config
+
+
+def test_a_malformed_plan_is_dropped_and_counted():
+    h = Harness()
+    revoked = []
+    h.io.subscribe(REVOKED, revoked.append)
+    h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
+    h.send(PLAN, plan_of([[2.0, 0.0, 1.2]], ids=[1]))
+    h.send(PLAN, Plan(ids=np.array([1, 2]), points=np.zeros((1, 3)), source_stamps=np.zeros(2)))
+    assert h.node.counters["dropped.malformed_plan"] == 1
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=flat(extent=4.0).astype(np.float32)))
+    assert [m.ids.tolist() for m in revoked] == [[1]]  # the last good plan stands
+
+
+def test_a_restarted_validator_asks_the_planner_for_its_plan():
+    h = Harness(before=lambda io: io.serve(PLAN, lambda: plan_of([[2.0, 0.0, 1.2]], ids=[4])))
+    revoked = []
+    h.io.subscribe(REVOKED, revoked.append)
+    h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
+    h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=flat(extent=4.0).astype(np.float32)))
+    assert [m.ids.tolist() for m in revoked] == [[4]]
