@@ -103,7 +103,7 @@ class Validator:
         self.revoked &= set(plan.ids.tolist())
 
     def recheck_plan(self, now: float) -> RevokedWaypoints | None:
-        """The plan's waypoints that the height grid now places on another level than the ground's, once
+        """The plan's waypoints that the height grid now places above the ground by another level, once
         each; None when none."""
         cfg = self.config
         if not (cfg.recheck_plan and cfg.traversability.enabled) or now < self._next_recheck:
@@ -111,7 +111,7 @@ class Validator:
         self._next_recheck = now + cfg.recheck_period_s
         fresh = np.array([i not in self.revoked for i in self.plan.ids.tolist()], dtype=bool)
         ids, points = self.plan.ids[fresh], self.plan.points[fresh]
-        off = self.traversability.off_ground(points, cfg.recheck_tolerance_m)
+        off = self.traversability.above_ground(points, cfg.recheck_tolerance_m)
         if not off.any():
             return None
         self.revoked.update(ids[off].tolist())

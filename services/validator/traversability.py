@@ -154,24 +154,14 @@ class TraversabilityMap:
         fx, fy = np.clip(foot[..., 0], 0, self.n - 1), np.clip(foot[..., 1], 0, self.n - 1)
         return np.any(lay.obstacle[fx, fy] & foot_in, axis=1), np.any(lay.steep[fx, fy] & foot_in, axis=1)
 
-    def _above_nearby_ground(self, points: np.ndarray, cx: np.ndarray, cy: np.ndarray, tolerance: float) -> np.ndarray:
-        """A candidate over an unobserved cell (between LiDAR rings) still has to be near the lowest
-        observed ground within ``gap_ground_radius``, up to the slope limit: a camera pixel labelled as a
-        baseline class up in a canopy is not a place to drive to."""
-        r = int(np.ceil(self.settings.gap_ground_radius / self.settings.cell_size))
-        allowed = tolerance + self.settings.gap_ground_radius * self._tan
-        out = np.zeros(len(points), bool)
-        for i, (x, y) in enumerate(zip(cx.tolist(), cy.tolist(), strict=True)):
-            ground = self.zmin[max(x - r, 0) : x + r + 1, max(y - r, 0) : y + r + 1].min()
-            out[i] = np.isfinite(ground) and abs(points[i, 2] - ground) > allowed
-        return out
-
-    def off_ground(self, points: np.ndarray, tolerance: float) -> np.ndarray:
-        """Per point: further than ``tolerance`` from the ground the scans show there (whatever else is near)."""
+    def above_ground(self, points: np.ndarray, tolerance: float) -> np.ndarray:
+        """Per point: more than ``tolerance`` above the lowest return the scans have there, or overhead (a
+        tree's crown). One-sided: a return lies at or above the ground beneath it, so a point on the
+        ground is never above it, even where only a crown over it was seen."""
         if len(points) == 0 or self.origin is None:
             return np.zeros(len(points), dtype=bool)
         _, inside, cx, cy, own_observed = self._cells(points)
-        return self._off_ground(points, inside, cx, cy, own_observed, tolerance)
+        return self._off_ground(points, inside, cx, cy, own_observed, tolerance, above_only=True)
 
     def _cells(self, points: np.ndarray):
         """Each point's cell, whether it is in the window, its clipped index, whether it was observed."""
@@ -180,9 +170,27 @@ class TraversabilityMap:
         cx, cy = np.clip(cells[:, 0], 0, self.n - 1), np.clip(cells[:, 1], 0, self.n - 1)
         return cells, inside, cx, cy, inside & np.isfinite(self.zmin[cx, cy])
 
-    def _off_ground(self, points, inside, cx, cy, own_observed, tolerance: float) -> np.ndarray:
-        off_ground = own_observed & (np.abs(points[:, 2] - self.zmin[cx, cy]) > tolerance)
-        off_ground |= inside & ~own_observed & self._above_nearby_ground(points, cx, cy, tolerance)
+    def _lowest_near(self, cx: np.ndarray, cy: np.ndarray) -> np.ndarray:
+        """The lowest return within ``gap_ground_radius`` of each cell (NaN: none). LiDAR rings leave gaps
+        of several metres at 10-15 m, where a camera still sees tree canopies."""
+        r = int(np.ceil(self.settings.gap_ground_radius / self.settings.cell_size))
+        lowest = np.array([self.zmin[max(x - r, 0) : x + r + 1, max(y - r, 0) : y + r + 1].min()
+                           for x, y in zip(cx.tolist(), cy.tolist(), strict=True)], dtype=float).reshape(-1)
+        return np.where(np.isfinite(lowest), lowest, np.nan)
+
+    def _off_ground(self, points, inside, cx, cy, own_observed, tolerance: float, above_only: bool = False):
+        """Further from the lowest return of the point's cell than ``tolerance``; over an unobserved cell,
+        from the lowest within ``gap_ground_radius``, give or take the rise the slope limit allows there;
+        or where the scans' overhead returns go."""
+        ground, slack = np.full(len(points), np.nan), np.zeros(len(points))
+        ground[own_observed] = self.zmin[cx[own_observed], cy[own_observed]]
+        gap = np.flatnonzero(inside & ~own_observed)
+        if len(gap):
+            ground[gap] = self._lowest_near(cx[gap], cy[gap])
+            slack[gap] = self.settings.gap_ground_radius * self._tan
+        with np.errstate(invalid="ignore"):
+            rise = points[:, 2] - ground
+            off_ground = (rise if above_only else np.abs(rise)) > tolerance + slack  # NaN: False
         if self.robot is not None:  # where the scans' overhead returns go, a candidate cannot be ground
             rise, horizontal = points[:, 2] - self.robot[2], np.hypot(*(points[:, :2] - self.robot[:2]).T)
             off_ground |= self._overhead(rise, horizontal)

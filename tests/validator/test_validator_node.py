@@ -120,17 +120,19 @@ def test_planned_waypoints_later_scans_place_off_the_ground_are_revoked_once():
     h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
     h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=1.0), xyz=flat(extent=8.0).astype(np.float32)))
     # beyond the 40 m window: seen by the camera only, accepted; one 3 m up (a tree's crown), one 0.5 m
-    # (a bush's top: not where a goal should be, but reached all the same)
-    far = [[30.0, 0.0, 3.0], [30.0, 4.0, 0.5]]
+    # (a bush's top: not where a goal should be, but reached all the same), one on the ground under a
+    # crown that the scans will show without the ground beneath it
+    far = [[30.0, 0.0, 3.0], [30.0, 4.0, 0.5], [30.0, -14.0, 0.0]]
     h.send(CANDIDATES, candidates(far, stamp=1.5))
-    assert len(h.out[-1].points) == 2
-    h.send(PLAN, plan_of(far, ids=[5, 6]))
+    assert len(h.out[-1].points) == 3
+    h.send(PLAN, plan_of(far, ids=[5, 6, 7]))
     assert revoked == []
     h.send(ODOM, Odometry(header=Header(stamp=2.0), pose=Pose.planar(14.0, 0.0)))
     crown = flat(extent=1.0, z=3.0, centre=(30.0, 0.0))  # over the ground there: an obstacle cell too
-    scan = np.vstack([flat(extent=8.0, centre=(28.0, 2.0)), crown]).astype(np.float32)
+    lone_crown = flat(extent=1.0, z=3.0, centre=(30.0, -14.0))  # 8 m from the nearest ground seen
+    scan = np.vstack([flat(extent=8.0, centre=(28.0, 2.0)), crown, lone_crown]).astype(np.float32)
     h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=2.0), xyz=scan))
-    assert h.node.core.traversability.classify(np.array(far)).tolist() == ["obstacle", "off_ground"]
+    assert h.node.core.traversability.classify(np.array(far)).tolist() == ["obstacle", "off_ground", "off_ground"]
     assert [(m.ids.tolist(), m.points.tolist(), m.reason) for m in revoked] == [([5], [far[0]], "off_ground")]
     h.send(REGISTERED_SCAN, PointCloud(header=Header(stamp=3.5), xyz=scan))
     assert len(revoked) == 1 and h.node.counters["revoked.off_ground"] == 1  # once: the planner drops it
