@@ -107,6 +107,9 @@ def test_config_update_over_the_bus_changes_the_boundary():
     assert h.out[0].rejected == {"boundary": 1}
 
 
+RECHECK = ValidatorConfig(recheck_plan=True)
+
+
 def plan_of(points, ids, stamp=0.0):
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     return Plan(header=Header(stamp=stamp), ids=np.asarray(ids, dtype=np.int64), points=pts,
@@ -114,7 +117,7 @@ def plan_of(points, ids, stamp=0.0):
 
 
 def test_planned_waypoints_later_scans_place_off_the_ground_are_revoked_once():
-    h = Harness()
+    h = Harness(RECHECK)
     revoked = []
     h.io.subscribe(REVOKED, revoked.append)
     h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
@@ -138,9 +141,9 @@ def test_planned_waypoints_later_scans_place_off_the_ground_are_revoked_once():
     assert len(revoked) == 1 and h.node.counters["revoked.off_ground"] == 1  # once: the planner drops it
 
 
-def test_the_plan_is_checked_again_no_more_often_than_its_period_and_not_when_switched_off():
-    cases = [(ValidatorConfig(), [[1], [2]]), (ValidatorConfig(recheck_period_s=5.0), [[1, 2]]),
-             (ValidatorConfig(recheck_plan=False), [])]
+def test_the_plan_is_checked_again_no_more_often_than_its_period_and_not_by_default():
+    cases = [(RECHECK, [[1], [2]]), (ValidatorConfig(recheck_plan=True, recheck_period_s=5.0), [[1, 2]]),
+             (ValidatorConfig(), [])]
     for config, expected in cases:
         h = Harness(config)
         revoked = []
@@ -156,7 +159,7 @@ def test_the_plan_is_checked_again_no_more_often_than_its_period_and_not_when_sw
 
 
 def test_a_malformed_plan_is_dropped_and_counted():
-    h = Harness()
+    h = Harness(RECHECK)
     revoked = []
     h.io.subscribe(REVOKED, revoked.append)
     h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
@@ -168,7 +171,7 @@ def test_a_malformed_plan_is_dropped_and_counted():
 
 
 def test_a_restarted_validator_asks_the_planner_for_its_plan():
-    h = Harness(before=lambda io: io.serve(PLAN, lambda: plan_of([[2.0, 0.0, 1.2]], ids=[4])))
+    h = Harness(RECHECK, before=lambda io: io.serve(PLAN, lambda: plan_of([[2.0, 0.0, 1.2]], ids=[4])))
     revoked = []
     h.io.subscribe(REVOKED, revoked.append)
     h.send(ODOM, Odometry(header=Header(stamp=1.0), pose=Pose.planar(0.0, 0.0)))
