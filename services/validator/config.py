@@ -53,7 +53,7 @@ class ValidatorConfig(ServiceSettings):
     # Ground points straddle voxel layers; a candidate also counts as explored when the voxel this far
     # above or below it is explored.
     explored_z_tolerance: float = Field(0.3, ge=0)  # m
-    request_state_on_start: bool = True  # ask for the supervisor's taboo list and explored set, the planner's plan
+    request_state_on_start: bool = True  # ask for the supervisor's taboo list and explored set (and the plan)
     # The camera sees farther than the LiDAR's grid reaches: a waypoint accepted out there (a tree's crown
     # labelled vegetation, 3 m up) is checked again against later scans, and revoked once they place it
     # above the ground (otherwise the robot drove under it and failed "on another level", a taboo region).

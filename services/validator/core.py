@@ -109,7 +109,7 @@ class Validator:
         if not (cfg.recheck_plan and cfg.traversability.enabled) or now < self._next_recheck:
             return None
         self._next_recheck = now + cfg.recheck_period_s
-        fresh = np.array([i not in self.revoked for i in self.plan.ids.tolist()], dtype=bool)
+        fresh = ~np.isin(self.plan.ids, list(self.revoked))
         ids, points = self.plan.ids[fresh], self.plan.points[fresh]
         off = self.traversability.above_ground(points, cfg.recheck_tolerance_m)
         if not off.any():

@@ -1,10 +1,11 @@
 """Validator node. Its taboo and explored views and the plan are not persisted: on start it asks the
-supervisor for the first two and the planner for the plan; the supervisor republishes the taboo list
-on every change and the whole explored set periodically, and the planner each plan, so a restarted
-validator converges within one period anyway. The height grid is local and rebuilt from the next scans.
+supervisor for the first two and, with ``recheck_plan``, the planner for the plan; the supervisor
+republishes the taboo list on every change and the whole explored set periodically, and the planner
+each plan, so a restarted validator converges within one period anyway. The height grid is local and
+rebuilt from the next scans.
 
-After a scan it checks the plan's waypoints again (once per ``recheck_period_s``): one the scans now
-place off the ground is published on ``validator/revoked``."""
+With ``recheck_plan``, after a scan it checks the plan's waypoints again (once per
+``recheck_period_s``): one the scans now place off the ground is published on ``validator/revoked``."""
 
 from __future__ import annotations
 
@@ -36,8 +37,9 @@ class ValidatorNode(Node):
             self.on_taboo(msg)
         for msg in self.bus.request(EXPLORED, timeout=0.5):
             self.on_explored(msg)
-        for msg in self.bus.request(PLAN, timeout=0.5):  # the planner serves its last plan
-            self.on_plan(msg)
+        if self.config.recheck_plan:  # the planner serves its last plan
+            for msg in self.bus.request(PLAN, timeout=0.5):
+                self.on_plan(msg)
 
     def reconfigure(self, config: ValidatorConfig) -> None:
         self.core.reconfigure(config)
