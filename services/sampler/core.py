@@ -40,9 +40,9 @@ class UtilityNotFinite(SamplerError):
 class Selection:
     """The sampled pixels of one frame, and the maps they were drawn from."""
 
-    pixels: np.ndarray  # (m, 2) int32, (u, v)
-    utility: np.ndarray  # (m,) float32, U at the pixels
-    depth: np.ndarray  # (m,) float32, z at the pixels (m)
+    pixels: np.ndarray  # (k, 2) int32, (u, v), in draw order: k <= m * per_goal
+    utility: np.ndarray  # (k,) float32, U at the pixels
+    depth: np.ndarray  # (k,) float32, z at the pixels (m)
     U: np.ndarray  # (H, W) float32
     total: float  # sum of U
     reason: str  # why nothing was sampled ("" when something was)
@@ -180,7 +180,8 @@ class Sampler:
         return utility(labels, depth, table, self.config, z_range)
 
     def select(self, labels: np.ndarray, depth: np.ndarray, classes, camera: CameraInfo,
-               confidence: np.ndarray | None = None) -> Selection:
+               confidence: np.ndarray | None = None, per_goal: int = 1) -> Selection:
+        """m * ``per_goal`` draws (the node keeps m of them, those off explored ground)."""
         check_frame(labels, depth, camera, confidence)
         table, z_range = self.table(classes), depth_range(self.config, camera)
         certain, doubtful = without_doubtful(labels, confidence, table, self.config.min_confidence)
@@ -188,7 +189,7 @@ class Sampler:
         rows = row_sums(U)
         if not np.isfinite(rows).all():
             raise UtilityNotFinite("the utility is not finite (infinite depths inside the camera's depth range?)")
-        flat = sample_indices(U, self.config.m, self.rng, self.config.replace, rows)
+        flat = sample_indices(U, self.config.m * per_goal, self.rng, self.config.replace, rows)
         v, u = np.divmod(flat, labels.shape[1])
         crossing = approach_crosses(labels, np.column_stack([u, v]), depth.ravel()[flat], camera, table.hazard,
                                     self.config.approach_half_width)
@@ -209,6 +210,12 @@ class Sampler:
             hazard_depth=hazard_depth,
             doubtful=doubtful,
         )
+
+
+def first_outside(inside: np.ndarray, m: int) -> np.ndarray:
+    """Which draws to keep: the first m (in draw order) of those not ``inside`` the explored region."""
+    outside = ~np.asarray(inside, bool)
+    return outside & (np.cumsum(outside) <= m)
 
 
 def without_doubtful(labels: np.ndarray, confidence: np.ndarray | None, table: RoleTable,

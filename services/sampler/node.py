@@ -8,6 +8,7 @@ import numpy as np
 from schemas import (
     CameraInfo,
     DepthImage,
+    ExploredUpdate,
     HazardPoints,
     Header,
     LabelImage,
@@ -15,9 +16,10 @@ from schemas import (
     RgbImage,
     WaypointCandidates,
 )
-from schemas.keys import CAMERA_INFO, CANDIDATES, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
+from schemas.keys import CAMERA_INFO, CANDIDATES, DEPTH, EXPLORED, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
+from schemas.regions import ExploredVoxels
 from services.sampler.config import SamplerConfig
-from services.sampler.core import Sampler, SamplerError, Selection, warm_up
+from services.sampler.core import Sampler, SamplerError, Selection, first_outside, warm_up
 from services.sampler.hazards import one_per_cell
 from services.sampler.panels import figure3
 from services.sampler.projection import pixels_to_world
@@ -52,11 +54,16 @@ class SamplerNode(Node):
         self.depths: deque[DepthImage] = deque()
         self.pending: deque[Pending] = deque()
         self.newest_depth = -np.inf  # stamp of the latest depth image
+        self.explored = ExploredVoxels()  # the supervisor's, for explored_draws
         self._warned: set[str] = set()
         bus.subscribe(CAMERA_INFO, self.on_camera_info)
         bus.subscribe(ODOM, self.on_odom)
         bus.subscribe(LABELS, self.on_labels)
         bus.subscribe(DEPTH, self.on_depth)
+        bus.subscribe(EXPLORED, self.on_explored)
+        if config.explored_draws > 1:  # the region so far; later it arrives as it grows
+            for msg in bus.request(EXPLORED, timeout=0.5):
+                self.on_explored(msg)
 
     def _restore(self) -> int:
         """The RNG where a sampler before this one left it; a file that does not restore is moved aside."""
@@ -104,6 +111,9 @@ class SamplerNode(Node):
     def on_camera_info(self, msg: CameraInfo) -> None:
         self.camera = msg
 
+    def on_explored(self, msg: ExploredUpdate) -> None:
+        self.explored.update(msg.voxel_size, msg.voxels, msg.full)
+
     def on_odom(self, msg: Odometry) -> None:
         self.poses.add(msg.stamp, msg.pose)
         self._publish_ready()
@@ -147,7 +157,8 @@ class SamplerNode(Node):
         before = self._redraw(labels.stamp)
         try:
             with self.timings.stage("select"):
-                selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera, labels.confidence)
+                selection = self.sampler.select(labels.data, depth.data, labels.classes, self.camera, labels.confidence,
+                                                 self.config.explored_draws)
         except SamplerError as e:
             self._drop(e.reason, labels.stamp, str(e))
             return
@@ -190,13 +201,24 @@ class SamplerNode(Node):
                 self._drop("bad_pose", p.header.stamp, str(e))
                 continue
             if not s.empty:
-                self.bus.publish(CANDIDATES, _candidates(p.header, points, s))
+                self._publish_candidates(p.header, points, s)
             if s.has_hazards:
                 cell = self.config.hazard_cell
                 self.bus.publish(HAZARDS, HazardPoints(header=p.header, points=one_per_cell(hazards, cell), cell=cell))
         while len(self.pending) > self.config.max_pending_frames:
             p = self.pending.popleft()
             self._drop_stale(p, StalePose("newer frames are waiting"))
+
+    def _publish_candidates(self, header: Header, points: np.ndarray, s: Selection) -> None:
+        """The first m draws outside the explored region (with explored_draws > 1), else every draw."""
+        if self.config.explored_draws == 1:
+            self.bus.publish(CANDIDATES, _candidates(header, points, s))
+            return
+        inside = self.explored.contains(points, self.config.explored_z_tolerance)
+        keep = first_outside(inside, self.config.m)
+        self.counters["refused.explored"] += int((inside & (np.cumsum(~inside) < self.config.m)).sum())
+        reason = "" if keep.any() else f"all {len(points)} draws on explored ground"
+        self.bus.publish(CANDIDATES, _candidates(header, points, s, keep, reason))
 
     def _drop_stale(self, p: Pending, e: StalePose) -> None:
         self._drop("stale_pose", p.header.stamp, str(e))
@@ -218,5 +240,6 @@ class SamplerNode(Node):
             self.log.warning(text)
 
 
-def _candidates(header: Header, points: np.ndarray, s: Selection) -> WaypointCandidates:
-    return WaypointCandidates(header=header, points=points, utility=s.utility, pixels=s.pixels, reason=s.reason)
+def _candidates(header: Header, points: np.ndarray, s: Selection, keep=slice(None), reason: str | None = None):
+    return WaypointCandidates(header=header, points=points[keep], utility=s.utility[keep], pixels=s.pixels[keep],
+                              reason=s.reason if reason is None else reason)

@@ -9,6 +9,7 @@ from schemas import (
     CameraInfo,
     ConfigUpdate,
     DepthImage,
+    ExploredUpdate,
     Header,
     LabelImage,
     Odometry,
@@ -17,11 +18,22 @@ from schemas import (
     Vector3,
 )
 from schemas.classes import CLASS_ID, CLASSES
-from schemas.keys import CAMERA_INFO, CANDIDATES, CONFIG, DEPTH, HAZARDS, LABELS, ODOM, SAMPLER_DEBUG
+from schemas.keys import (
+    CAMERA_INFO,
+    CANDIDATES,
+    CONFIG,
+    DEPTH,
+    EXPLORED,
+    HAZARDS,
+    LABELS,
+    ODOM,
+    SAMPLER_DEBUG,
+)
+from schemas.regions import ExploredVoxels
 from services.sampler.config import SamplerConfig
 from services.sampler.core import Sampler
 from services.sampler.node import SamplerNode
-from services.sampler.projection import world_to_pixels
+from services.sampler.projection import pixels_to_world, world_to_pixels
 from sge.bus import MemoryHub
 
 H, W = 24, 32
@@ -118,6 +130,46 @@ def test_the_labels_confidence_keeps_doubtful_pixels_from_becoming_goals():
     rig.frame(1.0, confidence=confidence)
     assert (rig.candidates[-1].pixels[:, 0] >= W // 4).all()
     assert rig.counters["ignored.doubtful_pixels"] == H * W // 4
+
+
+def explored_left_half(rig: Rig) -> ExploredVoxels:
+    """The supervisor's explored region over the ground the image's left half shows (at 5 m depth)."""
+    v, u = np.mgrid[0:H, 0 : W // 2]
+    points = pixels_to_world(np.column_stack([u.ravel(), v.ravel()]), np.full(u.size, 5.0), CAMERA, POSE)
+    voxels = np.unique(np.floor(points).astype(np.int32), axis=0)
+    rig.send(EXPLORED, ExploredUpdate(header=Header(stamp=0.5), voxel_size=1.0, voxels=voxels, full=True))
+    region = ExploredVoxels()
+    region.update(1.0, voxels, full=True)
+    return region
+
+
+def test_with_explored_draws_the_first_m_draws_off_explored_ground_are_kept():
+    rig = Rig(m=4, explored_draws=8, baseline_value=0.0, seed=3)
+    region = explored_left_half(rig)
+    rig.frame(1.0, labels=halves("ground", "ground"))
+    (c,) = rig.candidates
+    assert len(c.points) == 4 and c.reason == ""
+    assert not region.contains(c.points, 0.3).any()
+    assert rig.counters["refused.explored"] > 0
+
+
+def test_with_one_draw_a_goal_the_sampler_leaves_explored_ground_to_the_validator():
+    rig = Rig(m=4, explored_draws=1, baseline_value=0.0, seed=3)
+    region = explored_left_half(rig)
+    for stamp in (1.0, 2.0, 3.0):
+        rig.frame(stamp, labels=halves("ground", "ground"))
+    points = np.concatenate([c.points for c in rig.candidates])
+    assert len(points) == 12 and region.contains(points, 0.3).any()
+    assert rig.counters["refused.explored"] == 0
+
+
+def test_when_every_draw_is_on_explored_ground_the_set_is_empty_and_says_why():
+    rig = Rig(m=4, explored_draws=4, baseline_value=0.0)
+    explored_left_half(rig)
+    rig.frame(1.0)  # ground on the explored left, grass (no utility) on the right
+    (c,) = rig.candidates
+    assert len(c.points) == 0 and c.reason == "all 16 draws on explored ground"
+    assert rig.counters["refused.explored"] == 16
 
 
 def test_pairs_by_stamp_in_any_order_and_waits_for_a_late_pose():

@@ -141,9 +141,9 @@ def test_planned_waypoints_later_scans_place_off_the_ground_are_revoked_once():
     assert len(revoked) == 1 and h.node.counters["revoked.off_ground"] == 1  # once: the planner drops it
 
 
-def test_the_plan_is_checked_again_no_more_often_than_its_period_and_not_by_default():
+def test_the_plan_is_checked_again_no_more_often_than_its_period_and_not_when_off():
     cases = [(RECHECK, [[1], [2]]), (ValidatorConfig(recheck_plan=True, recheck_period_s=5.0), [[1, 2]]),
-             (ValidatorConfig(), [])]
+             (ValidatorConfig(recheck_plan=False), [])]
     for config, expected in cases:
         h = Harness(config)
         revoked = []
