@@ -94,7 +94,7 @@ class SamplerConfig(ServiceSettings):
     max_pending_frames: int = Field(default=2, ge=0)  # sampled frames waiting for their pose
     # A draw on ground the supervisor has explored is refused downstream (validator, planner). With this
     # above 1 the sampler draws m times as many pixels and keeps the first m whose points are outside the
-    # explored region (SUPERVISOR's EXPLORED), so each frame still offers m goals where there is new
+    # explored region (supervisor/explored), so each frame still offers m goals where there is new
     # ground to offer. 1: m draws, none refused here.
     explored_draws: int = Field(default=8, ge=1, le=64)
     explored_z_tolerance: float = Field(default=0.3, ge=0)  # m, as the validator's: ground straddles voxel layers

@@ -57,7 +57,7 @@ class ValidatorConfig(ServiceSettings):
     # The camera sees farther than the LiDAR's grid reaches: a waypoint accepted out there (a tree's crown
     # labelled vegetation, 3 m up) is checked again against later scans, and revoked once they place it
     # above the ground (otherwise the robot drove under it and failed "on another level", a taboo region).
-    # Off by default: it removed every such taboo region, but make run's whole mission covered less.
+    # On by default since the sampler draws off explored ground, which puts more goals on crowns (BENCHMARKS.md).
     recheck_plan: bool = True
     recheck_period_s: float = Field(1.0, ge=0)  # s (message time) between checks of the plan
     # m between a planned waypoint and the ground seen there that revokes it: another level, as the
